@@ -16,10 +16,10 @@ from fmpy.validation import validate_fmu
 
 from controller_law import ControllerLaw
 from fmu_driver import FmuDriver
-from windquad_cosim.execution import Simulation
-from windquad_cosim.interfaces import check_interface
+from windquad_cosim.master.execution import Simulation
+from windquad_cosim.master.interfaces import check_interface
+from windquad_cosim.master.system import load_system
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.system import load_system
 
 ALT = ("controller_pid", "controller_nominal", "controller_dob")
 IDENTIFIERS = {m: "windquad_" + m for m in ALT}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from windquad_cosim import bench
+from windquad_cosim.bench import master as bench
 
 MODELS = ("plant", "wind", "reference", "controller")
 
@@ -49,7 +49,7 @@ def test_the_section_is_replaced_in_place(tmp_path):
 
 
 def test_campaign_bench_reuses_instances(built_fmus):
-    from windquad_cosim import bench_campaign
+    from windquad_cosim.bench import campaign as bench_campaign
 
     for model in MODELS:
         built_fmus[(model, "2.0")]

@@ -15,13 +15,13 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 
-from windquad_cosim.campaign import CampaignOptions, run_campaign
-from windquad_cosim.component import InstancePool
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+from windquad_cosim.campaign.worker import execute_run
 from windquad_cosim.errors import SystemDescriptionError
-from windquad_cosim.experiment import load_experiment
 from windquad_cosim.fmubuild.build import build_fmu
+from windquad_cosim.master.component import InstancePool
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.worker import execute_run
 
 EXPERIMENTS = REPO_ROOT / "experiments"
 TIMING = ["wall_time_s", "setup_s", "init_s", "step_s", "write_s", "reused"]  # differ between executors

@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from windquad_cosim.metrics import compute_metrics
+from windquad_cosim.campaign.metrics import compute_metrics
 from windquad_cosim.paths import REPO_ROOT
 
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"

@@ -1,4 +1,4 @@
-"""The master (windquad_cosim.execution) one co-simulation step at a time.
+"""The master (windquad_cosim.master.execution) one co-simulation step at a time.
 
 Tests use the tiny FMUs of tests/fmus (clock y = a + b*t, gain y = k*u with
 feedthrough, integrator x += u*h, unit delay y = u of the last step). With
@@ -20,11 +20,11 @@ import pyarrow as pa
 import pytest
 
 from conftest import MODELS
-from windquad_cosim import execution
 from windquad_cosim.errors import ExitReason, FmuError, SystemDescriptionError
-from windquad_cosim.execution import Simulation, simulate
+from windquad_cosim.master import execution
+from windquad_cosim.master.execution import Simulation, simulate
+from windquad_cosim.master.system import load_system, merge, parse_system, read_toml
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.system import load_system, merge, parse_system, read_toml
 
 H = 0.25
 EXACT = dict(rel=0.0, abs=1e-15)
@@ -536,7 +536,7 @@ GOOD = {"clock": {"model": "clock"}, "integ": {"model": "integrator"}}
 
 
 def test_good_system_passes_the_check(make_system, no_instances):
-    from windquad_cosim.checks import check_system
+    from windquad_cosim.master.checks import check_system
     problems, fmus = check_system(load_system(make_system(GOOD, ["clock.y -> integ.u"])))
     assert problems == [] and set(fmus) == {"clock", "integ"}
 
@@ -655,7 +655,7 @@ def test_every_problem_is_listed_at_once(make_system, tmp_path, no_instances):
 def test_a_manipulator_writes_an_input_at_its_time(make_system, fmi_version):
     """ScheduledSet changes an unconnected input once the time reaches `at`; the
     observers see the effect from the following step on."""
-    from windquad_cosim.execution import ScheduledSet
+    from windquad_cosim.master.execution import ScheduledSet
 
     comps = {"integ": {"model": "integrator", "parameters": {"u": 1.0}}}
     path = make_system(comps, [], fmi_version, master=master(stop_time=1.0),
@@ -750,7 +750,7 @@ def test_infinity_passed_on_during_initialisation_diverges(make_system, fmi_vers
 def test_fmu_messages_reach_their_own_component(tiny_fmus):
     """fmpy's logger proxy has one logger per process; the component layer routes
     each FMI 2.0 message to the instance that wrote it."""
-    from windquad_cosim.component import Component, unpack
+    from windquad_cosim.master.component import Component, unpack
 
     fmu = unpack(tiny_fmus[("integrator", "2.0")])
     first, second = Component("first", fmu), Component("second", fmu)

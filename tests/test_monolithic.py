@@ -1,6 +1,6 @@
-"""The monolithic reference (windquad_cosim.monolithic) on its own, the
+"""The monolithic reference (windquad_cosim.study.monolithic) on its own, the
 co-simulation against it, and the observed order of convergence in the step
-(windquad_cosim.accuracy).
+(windquad_cosim.study.accuracy).
 
 Why the tolerances are multiples of the step h. The reference integrates the
 continuous closed loop to ~1e-9 m. The co-simulation's controller samples at
@@ -34,12 +34,12 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from windquad_cosim.accuracy import fit_order, observed_orders, step_errors
-from windquad_cosim.execution import Simulation
-from windquad_cosim.monolithic import (MonolithicError, default_parameters, recording_times, reference_for_spec,
-                                       simulate_reference)
+from windquad_cosim.errors import MonolithicError
+from windquad_cosim.master.execution import Simulation
+from windquad_cosim.master.system import load_system
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.system import load_system
+from windquad_cosim.study.accuracy import fit_order, observed_orders, step_errors
+from windquad_cosim.study.monolithic import default_parameters, recording_times, reference_for_spec, simulate_reference
 
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 SINUSOID = {"reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0, "controller.sliding": True,
@@ -214,9 +214,9 @@ def test_small_step_size_study_is_first_order(tmp_path):
     every local order) lies in [0.8, 1.3] around the theoretical 1 of a
     sampled-and-held controller; the whole accuracy pipeline (campaign ->
     step_errors -> orders -> `accuracy` command) runs on the way."""
-    from windquad_cosim.campaign import CampaignOptions, run_campaign
-    from windquad_cosim.cli_accuracy import accuracy
-    from windquad_cosim.experiment import load_experiment
+    from windquad_cosim.campaign.experiment import load_experiment
+    from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+    from windquad_cosim.cli.accuracy import accuracy
 
     path = tmp_path / "study.toml"
     path.write_text(f'extends = "{STRAIGHT}"\n' + STUDY)

@@ -16,18 +16,19 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from windquad_cosim.campaign import CampaignOptions, run_campaign
-from windquad_cosim.component import InstancePool
-from windquad_cosim.errors import SystemDescriptionError
-from windquad_cosim.execution import Simulation
-from windquad_cosim.experiment import load_experiment
-from windquad_cosim.fmubuild.build import BuildError, build_all, build_fmu, main as build_main
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.metrics import compute_metrics
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+from windquad_cosim.campaign.worker import execute_run
+from windquad_cosim.errors import BuildError, SystemDescriptionError
+from windquad_cosim.fmubuild.build import build_all, build_fmu
+from windquad_cosim.fmubuild.build import main as build_main
 from windquad_cosim.fmubuild.python_fmus import PYTHON_FMUS_DIR, build_python_fmu
-from windquad_cosim.interfaces import check_interface, contract
-from windquad_cosim.metrics import compute_metrics
+from windquad_cosim.master.component import InstancePool
+from windquad_cosim.master.execution import Simulation
+from windquad_cosim.master.interfaces import check_interface, contract
+from windquad_cosim.master.system import load_system
 from windquad_cosim.paths import MODELS_DIR, REPO_ROOT, built_fmu, fmu_build_dir
-from windquad_cosim.system import load_system
-from windquad_cosim.worker import execute_run
 
 TEMPLATE = PYTHON_FMUS_DIR / "controller_py.py"
 STRAIGHT_LINE = REPO_ROOT / "experiments" / "straight_line.toml"
@@ -236,7 +237,7 @@ def test_runs_in_a_local_campaign(local_campaign, controllers):
 
 
 def test_the_comparison_report_tables_every_controller(local_campaign, controllers):
-    from windquad_cosim.report import write_report
+    from windquad_cosim.study.report import write_report
 
     _, directory = local_campaign
     md, _ = write_report(directory)

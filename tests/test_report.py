@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from windquad_cosim.cli_report import report
-from windquad_cosim.metrics import METRIC_NAMES, compute_metrics
-from windquad_cosim.report import MAIN_METRICS, write_report
+from windquad_cosim.campaign.metrics import METRIC_NAMES, compute_metrics
+from windquad_cosim.cli.report import report
+from windquad_cosim.study.report import MAIN_METRICS, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SWEPT = ["controller.sliding", "controller.K_s_x"]

@@ -7,10 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from windquad_cosim.campaign import CampaignOptions, run_campaign
-from windquad_cosim.experiment import load_experiment
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.reproduction import CAMPAIGNS, NOT, PARTLY, REPRODUCED, write_reproduction
+from windquad_cosim.study.reproduction import CAMPAIGNS, NOT, PARTLY, REPRODUCED, write_reproduction
 
 
 @pytest.fixture(scope="module")

@@ -37,6 +37,22 @@ class FmuError(WindquadError):
         super().__init__(f"{component}: {call} returned {status}{at}" + (f"; the FMU logged:{log}" if log else ""))
 
 
+class DeclarationError(WindquadError, ValueError):
+    """A model declaration (fmus/models/<name>/model.toml) that cannot be built."""
+
+
+class BuildError(WindquadError):
+    """The compiler (or pythonfmu) refused a model; the message carries its output."""
+
+
+class MonolithicError(WindquadError, ValueError):
+    """A system the monolithic reference cannot solve (turbulence, sign(), unknown parameters)."""
+
+
+class StudyError(WindquadError):
+    """A study or report input that is missing or malformed (results folder, campaign, column)."""
+
+
 class ExitReason(enum.Enum):
     """Why a run ended; the value is what runs.parquet stores in `status`."""
 

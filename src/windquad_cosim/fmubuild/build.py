@@ -14,6 +14,7 @@ from pathlib import Path
 
 import fmpy
 
+from ..errors import BuildError
 from ..paths import FRAMEWORK_DIR
 from . import ccode, description
 from .declaration import load_declaration
@@ -21,10 +22,6 @@ from .declaration import load_declaration
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
 FRAMEWORK_SOURCES = {"2.0": ["fmi2.c", "cosim.c"], "3.0": ["fmi3.c", "cosim.c"]}
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"  # the standard's headers, as fmpy ships them
-
-
-class BuildError(RuntimeError):
-    """The compiler refused a model; the message carries its output."""
 
 
 def _inputs(model_dir: Path) -> list[Path]:

@@ -9,13 +9,11 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import DeclarationError
+
 TYPES = ("Real", "Integer", "Boolean")
 CAUSALITIES = ("parameter", "input", "output", "local")
 VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
-
-
-class DeclarationError(ValueError):
-    """A model.toml that cannot be turned into an FMU; the message names the file and variable."""
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ..errors import BuildError
 from ..paths import FMU_SOURCES
-from .build import BuildError
 
 PYTHON_FMUS_DIR = FMU_SOURCES / "python"
 

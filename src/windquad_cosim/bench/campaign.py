@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from .campaign import CampaignOptions, run_campaign
-from .experiment import load_experiment
-from .paths import REPO_ROOT
+from ..campaign.experiment import load_experiment
+from ..campaign.runner import CampaignOptions, run_campaign
+from ..paths import REPO_ROOT
 
 BEGIN, END = "<!-- bench:campaign -->", "<!-- /bench:campaign -->"
 SCENARIO = REPO_ROOT / "experiments" / "paper_sinusoid.toml"
@@ -72,7 +72,7 @@ def section(rows: list[dict], command: str) -> str:
     import platform
 
     ms = 1e3
-    lines = [BEGIN, "## Campaign throughput (`windquad_cosim.bench_campaign`)", "",
+    lines = [BEGIN, "## Campaign throughput (`windquad_cosim.bench.campaign`)", "",
              f"{rows[0]['runs']} runs of the sinusoid scenario (60 s at 10 ms, adaptive + sliding mode, "
              "static + sinusoidal wind; Latin hypercube over the static wind), local executor, from scratch "
              "(worker processes started, FMUs extracted and loaded) for each worker count. "

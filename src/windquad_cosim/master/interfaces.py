@@ -19,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import SystemDescriptionError
+from ..paths import REPO_ROOT
 from .component import REAL_TYPES, unpack
-from .errors import SystemDescriptionError
-from .paths import REPO_ROOT
 from .system import parse_system, read_toml
 
 STANDARD_WIRING = REPO_ROOT / "experiments" / "systems" / "windquad.toml"

@@ -55,9 +55,10 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from .checks import grid_steps
-from .fmubuild.declaration import load_declaration
-from .paths import MODELS_DIR
+from ..errors import MonolithicError
+from ..fmubuild.declaration import load_declaration
+from ..master.checks import grid_steps
+from ..paths import MODELS_DIR
 
 COMPONENTS = ("plant", "wind", "reference", "controller")
 PI = math.pi
@@ -74,10 +75,6 @@ COLUMNS = ("plant.x", "plant.y", "plant.psi", "plant.r", "plant.vx", "plant.vy",
            "wind.wind_x", "wind.wind_y", "wind.static_x", "wind.static_y",
            "controller.v_q", "controller.tau_psi", "controller.psi_d",
            "controller.w_hat_x", "controller.w_hat_y", "controller.s_x", "controller.s_y")
-
-
-class MonolithicError(ValueError):
-    """A parameter set the monolithic reference cannot (or refuses to) reproduce."""
 
 
 @lru_cache(maxsize=1)

@@ -6,7 +6,8 @@ its sources before they step; its command then holds over [t, t+h) for the
 components after it, which is exact for a zero-order-hold controller. The
 others follow in topological order of the connection graph (sources first),
 a loop broken at its first component by name. (With linear extrapolation a
-sampled component is given its sources' values at the middle of its step.) The user may fix the order instead (master.order)."""
+sampled component is given its sources' values at the middle of its step.)
+The user may fix the order instead (master.order)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The co-simulation accuracy study: every run of a campaign against the
-monolithic reference (windquad_cosim.monolithic), and the observed order of
+monolithic reference (windquad_cosim.study.monolithic), and the observed order of
 convergence in the communication step.
 
 A study campaign sweeps master.step (with controller.h_c linked to it, so the
@@ -34,9 +34,9 @@ from typing import Any, Iterable
 import numpy as np
 import pandas as pd
 
-from .experiment import _apply
+from ..campaign.experiment import _apply
+from ..master.system import SystemSpec, parse_system
 from .monolithic import IGNORED, reference_for_spec, resolve_parameters, spec_parameters
-from .system import SystemSpec, parse_system
 
 STEP = "master.step"
 ALGORITHM = "master.algorithm"
@@ -274,7 +274,7 @@ def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, p
         f"{len(errors)} runs, {len(failed)} not completed. Design links to the step: "
         f"{', '.join(step_links(manifest)) or 'none'}.",
         "",
-        "Reference: `windquad_cosim.monolithic` (the continuous closed loop, solve_ivp DOP853, "
+        "Reference: `windquad_cosim.study.monolithic` (the continuous closed loop, solve_ivp DOP853, "
         "rtol = atol = 1e-10, restarted at the wind's discontinuities; no FMU). "
         "d(t) = |zeta_cosim - zeta_ref| on the recording grid.",
         "",

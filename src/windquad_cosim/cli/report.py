@@ -1,5 +1,5 @@
 """`windquad report RESULTS_DIR`: the Markdown and HTML report of a campaign
-(registered on the main group in cli.py)."""
+(registered on the main group in cli/main.py)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import click
                    "when manifest.json lists no selected_runs.")
 def report(results_dir: Path, selected: int | None) -> None:
     """Write RESULTS_DIR/report.md and a self-contained RESULTS_DIR/report.html."""
-    from .report import write_report
+    from ..study.report import write_report
 
     try:
         md, page = write_report(results_dir, selected)

@@ -1,6 +1,6 @@
 """`windquad accuracy RESULTS_DIR`: a step-size study campaign against the
-monolithic reference (windquad_cosim.accuracy); register it on the main group
-in cli.py with main.add_command(accuracy)."""
+monolithic reference (windquad_cosim.study.accuracy); register it on the main group
+in cli/main.py with main.add_command(accuracy)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import click
 def accuracy(results_dir: Path) -> None:
     """Compare every run of RESULTS_DIR with the monolithic reference; write
     RESULTS_DIR/accuracy.md and accuracy.png and print the table and orders."""
-    from .accuracy import error_columns, order_columns, write_accuracy
-    from .monolithic import MonolithicError
+    from ..study.accuracy import error_columns, order_columns, write_accuracy
+    from ..study.monolithic import MonolithicError
 
     try:
         md, png, errors, orders = write_accuracy(results_dir)

@@ -8,8 +8,8 @@ from __future__ import annotations
 import difflib
 import math
 
+from ..errors import SystemDescriptionError
 from .component import REAL_TYPES, UnpackedFmu, unpack
-from .errors import SystemDescriptionError
 from .system import ALGORITHMS, EXTRAPOLATIONS, SystemSpec
 
 

@@ -4,21 +4,28 @@ Table (one call from pandas)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Callable, Protocol
 
 import numpy as np
 import pyarrow as pa
 
-if TYPE_CHECKING:
-    from .execution import Simulation
+
+class SimulationView(Protocol):
+    """What an observer may read of a running simulation (execution.Simulation is one)."""
+
+    @property
+    def time(self) -> float: ...
+    step_index: int
+
+    def reader(self, names: list[str]) -> Callable[[np.ndarray], None]: ...
 
 
 class Observer:
     """Called after initialisation and after every base step."""
 
-    def initialized(self, sim: "Simulation") -> None: ...
+    def initialized(self, sim: SimulationView) -> None: ...
 
-    def stepped(self, sim: "Simulation") -> None: ...
+    def stepped(self, sim: SimulationView) -> None: ...
 
 
 class Recorder(Observer):
@@ -32,16 +39,16 @@ class Recorder(Observer):
         self._n = 0
         self._read = None
 
-    def initialized(self, sim: "Simulation") -> None:
+    def initialized(self, sim: SimulationView) -> None:
         self._read = sim.reader(self.names)
         self._n = 0
         self._append(sim)
 
-    def stepped(self, sim: "Simulation") -> None:
+    def stepped(self, sim: SimulationView) -> None:
         if sim.step_index % self.every == 0:
             self._append(sim)
 
-    def _append(self, sim: "Simulation") -> None:
+    def _append(self, sim: SimulationView) -> None:
         if self._n == self._rows:
             self._rows *= 2
             self._data = np.resize(self._data, (self._rows, self._data.shape[1]))

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import SystemDescriptionError
-from .paths import built_fmu
+from ..errors import SystemDescriptionError
+from ..paths import built_fmu
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")

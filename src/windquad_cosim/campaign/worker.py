@@ -21,11 +21,11 @@ from typing import Any
 
 import pyarrow as pa
 
-from .component import InstancePool, unpack
-from .errors import ExitReason, FmuError, SystemDescriptionError
+from ..errors import ExitReason, FmuError, SystemDescriptionError
+from ..master.component import InstancePool, unpack
+from ..master.system import parse_system
 from .metrics import MetricSettings, compute_metrics
 from .results_io import write_parquet_atomic
-from .system import parse_system
 
 
 def _value(spec, component: str, name: str, default: float) -> float:
@@ -52,7 +52,7 @@ def run_metrics(spec, series, metric_settings: dict) -> dict:
 
 def execute_run(task: dict, pool: InstancePool | None = None) -> dict:
     """Run one campaign run and write its series; returns the row for the journal."""
-    from .execution import Simulation
+    from ..master.execution import Simulation
 
     t0 = time.perf_counter()
     out: dict[str, Any] = {"run_id": task["run_id"], "status": ExitReason.COMPLETED.value, "message": ""}

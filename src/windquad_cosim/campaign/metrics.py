@@ -15,7 +15,8 @@ import pandas as pd
 
 METRIC_NAMES = (
     "rms_pos_error", "max_pos_error", "rms_pos_error_ss", "max_pos_error_ss", "final_pos_error",
-    "settling_time", "final_west_error", "rms_west_error", "final_west_static_error", "rms_west_static_error", "rms_heading_error", "max_heading_rate",
+    "settling_time", "final_west_error", "rms_west_error", "final_west_static_error", "rms_west_static_error",
+    "rms_heading_error", "max_heading_rate",
     "max_heading_rate_error", "rms_tau_psi", "rms_v_q", "saturation_fraction", "tau_total_variation_rate",
 )
 
@@ -41,8 +42,9 @@ def _col(df: pd.DataFrame, name: str) -> np.ndarray | None:
     return df[name].to_numpy(dtype=float) if name in df.columns else None
 
 
-def compute_metrics(df: pd.DataFrame, settings: MetricSettings = MetricSettings()) -> dict[str, float]:
+def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) -> dict[str, float]:
     """Every metric of METRIC_NAMES that the recorded columns allow; NaN for the others."""
+    settings = settings or MetricSettings()
     out = {name: math.nan for name in METRIC_NAMES}
     t = _col(df, "time")
     if t is None or len(t) == 0:

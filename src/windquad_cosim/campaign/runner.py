@@ -26,11 +26,11 @@ from typing import Callable, Iterable
 
 import pyarrow as pa
 
-from . import __version__
-from .errors import ExitReason
+from .. import __version__
+from ..errors import ExitReason
+from ..paths import REPO_ROOT
 from .experiment import Experiment, Run
 from .metrics import METRIC_NAMES
-from .paths import REPO_ROOT
 from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import stop_all, supervised_run
 

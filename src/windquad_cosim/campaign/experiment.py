@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_system
-from .errors import SystemDescriptionError
+from ..errors import SystemDescriptionError
+from ..master.checks import check_system
+from ..master.system import MasterSettings, SystemSpec, merge, parse_system, read_toml
 from .metrics import MetricSettings
-from .system import MasterSettings, SystemSpec, merge, parse_system, read_toml
 
 METHODS = ("grid", "zip", "random", "lhs", "sobol")
 

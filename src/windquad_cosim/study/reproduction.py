@@ -333,7 +333,7 @@ def _accuracy_blocks(results_dir: Path) -> list:
             for _, r in orders.iterrows()]
     blocks += [
         Para("The straight line with the wind change, co-simulated at communication steps from 40 ms to 0.5 ms "
-             "(controller step linked), against `windquad_cosim.monolithic`: the same closed loop in continuous "
+             "(controller step linked), against `windquad_cosim.study.monolithic`: the same closed loop in continuous "
              "time, solved by scipy to 1e-10, no FMU. The maximum position difference falls as C x step, first "
              f"order as a sampled, zero-order-hold controller must; at the default 10 ms step it is at most "
              f"{at_default.max():.2g} m, against the metres the claims measure. Results: "

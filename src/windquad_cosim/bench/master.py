@@ -1,7 +1,7 @@
 """Benchmark: the project's master against a naive fmpy loop and libcosim.
 
-    make bench        # = python -m windquad_cosim.bench
-    python -m windquad_cosim.bench [--stop-time 60] [--step 0.001] [--repeat 3] [--out BENCHMARKS.md]
+    make bench        # = python -m windquad_cosim.bench.master
+    python -m windquad_cosim.bench.master [--stop-time 60] [--step 0.001] [--repeat 3] [--out BENCHMARKS.md]
 
 One run, the same FMUs (the project's FMI 2.0 build), the straight-line
 scenario (experiments/straight_line.toml) with the controller's sample period
@@ -14,7 +14,7 @@ interleaved, and the best, median and worst are reported, with ratios best
 against best. Microseconds per communication step, stepping loop only.
 
   master-gauss-seidel / master-jacobi
-      windquad_cosim.execution.Simulation: Simulation.run() after an untimed
+      windquad_cosim.master.execution.Simulation: Simulation.run() after an untimed
       Simulation.initialize().
   floor-gauss-seidel / floor-jacobi
       exactly the master's C calls (fmi2SetReal on each component's input
@@ -68,10 +68,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .component import REAL_TYPES, unpack
-from .execution import Simulation
-from .paths import REPO_ROOT
-from .system import SystemSpec, load_system
+from ..master.component import REAL_TYPES, unpack
+from ..master.execution import Simulation
+from ..master.system import SystemSpec, load_system
+from ..paths import REPO_ROOT
 
 DEFAULT_SYSTEM = REPO_ROOT / "experiments" / "straight_line.toml"
 DEFAULT_OUT = REPO_ROOT / "BENCHMARKS.md"
@@ -182,7 +182,7 @@ def run_call_cost(spec: SystemSpec) -> Timing:
     with Simulation(spec, record=False) as sim:
         sim.initialize()
         calls = []
-        for set_fn, set_args, step_fn, step_args, t_arg, get_fn, get_args in _floor_plan(sim):
+        for _set_fn, set_args, _step_fn, _step_args, _t_arg, get_fn, get_args in _floor_plan(sim):
             empty = (get_args[0], get_args[1], ctypes.c_size_t(0), get_args[3])
             calls += [(get_fn, empty)] * ((1 if set_args is not None else 0) + 2)
         t_start, h, n_steps = sim.start_time, sim.h, _steps(spec)
@@ -476,7 +476,7 @@ def machine() -> dict[str, str]:
 
 
 def command_line(argv: list[str]) -> str:
-    cmd = "python -m windquad_cosim.bench" + (" " + shlex.join(argv) if argv else "")
+    cmd = "python -m windquad_cosim.bench.master" + (" " + shlex.join(argv) if argv else "")
     return f"make bench  (runs: {cmd})" if os.environ.get("MAKELEVEL") and not argv else cmd
 
 
@@ -497,7 +497,7 @@ def revision() -> str:
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
     changed = sorted(Path(line[3:]).name for line in dirty if line[3:].endswith(".py")
-                     and Path(line[3:]).name != "bench.py")
+                     and "bench/" not in line[3:])
     return head + (f" with uncommitted changes to {', '.join(changed)}" if changed else "")
 
 
@@ -506,7 +506,7 @@ def report(timings: dict[str, list[Timing]], final: dict[str, Timing], args, arg
     n = final["master-gauss-seidel"].steps
     b = {name: best(runs) for name, runs in timings.items()}
     gs, jac = b["master-gauss-seidel"], b["master-jacobi"]
-    lines = [BEGIN, "## Master vs naive fmpy loop vs libcosim (`windquad_cosim.bench`)", "",
+    lines = [BEGIN, "## Master vs naive fmpy loop vs libcosim (`windquad_cosim.bench.master`)", "",
              "| | |", "|---|---|",
              f"| date | {_dt.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')} |",
              f"| machine | {info['machine']}; load average {args.load[0]:.2f} before, {args.load[1]:.2f} after |",
@@ -572,7 +572,8 @@ def report(timings: dict[str, list[Timing]], final: dict[str, Timing], args, arg
               "C functions and argument tuples, the same order, the same time arithmetic) and "
               "nothing else; so FMU time = floor (ctypes call cost included, which no Python master avoids) and "
               "master overhead = master - floor. The floor moves no values between FMUs, so they see their "
-              "initial inputs throughout; their arithmetic does not depend on the values. Naive loop: fmpy's FMU2Slave as a user writes it, "
+              "initial inputs throughout; their arithmetic does not depend on the values. "
+              "Naive loop: fmpy's FMU2Slave as a user writes it, "
               "same wiring, parameters and initialisation, in the master's Gauss-Seidel order, so it must match "
               "the master bit for bit. libcosim: the same FMU files, connections and start values in a "
               "fixed-step execution; its first step (which runs its initialisation) is untimed, the rest is "
@@ -640,7 +641,7 @@ def micro_profile(spec: SystemSpec, number: int = 20000) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    p = argparse.ArgumentParser(prog="python -m windquad_cosim.bench", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m windquad_cosim.bench.master", description=__doc__.split("\n\n")[0])
     p.add_argument("--system", default=str(DEFAULT_SYSTEM), help="experiment file (default: straight_line.toml)")
     p.add_argument("--stop-time", type=float, default=60.0, help="simulated seconds (default 60)")
     p.add_argument("--step", type=float, default=1e-3, help="communication step and controller h_c (default 0.001)")
@@ -671,7 +672,7 @@ def main(argv: list[str] | None = None) -> int:
         write_section(Path(args.out), section)
         print(f"wrote {args.out}", file=sys.stderr)
     if not args.no_campaign:
-        from . import bench_campaign
+        from . import campaign as bench_campaign
 
         print("campaign throughput ...", file=sys.stderr, flush=True)
         text = bench_campaign.section(bench_campaign.measure(), command_line(argv))

@@ -29,13 +29,18 @@ from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ModelDescription
 
-from .errors import FmuError, SystemDescriptionError
+from ..errors import FmuError, SystemDescriptionError
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 OK, WARNING, DISCARD = 0, 1, 2
@@ -90,7 +95,7 @@ def unpack(path: Path | str) -> UnpackedFmu:
     """Extract the FMU (cached per process by path, size and mtime)."""
     path = Path(path).resolve()
     if not path.is_file():
-        from .paths import fmu_build_dir
+        from ..paths import fmu_build_dir
         hint = " (build the project's FMUs with `make fmus`)" if fmu_build_dir().resolve() in path.parents else ""
         raise SystemDescriptionError([f"FMU file {path} does not exist{hint}"])
     stat = path.stat()
@@ -302,12 +307,12 @@ class Component:
             vr = [v.valueReference]
             if v.type in REAL_TYPES:
                 fn = s.setReal if self.version == "2.0" else s.setFloat64
-                self._call(f"set {name}={value!r}", lambda: fn(vr, [float(value)]))
+                self._call(f"set {name}={value!r}", lambda fn=fn, vr=vr, value=value: fn(vr, [float(value)]))
             elif v.type in ("Integer", "Int32"):
                 fn = s.setInteger if self.version == "2.0" else s.setInt32
-                self._call(f"set {name}={value!r}", lambda: fn(vr, [int(value)]))
+                self._call(f"set {name}={value!r}", lambda fn=fn, vr=vr, value=value: fn(vr, [int(value)]))
             elif v.type == "Boolean":
-                self._call(f"set {name}={value!r}", lambda: s.setBoolean(vr, [bool(value)]))
+                self._call(f"set {name}={value!r}", lambda vr=vr, value=value: s.setBoolean(vr, [bool(value)]))
             else:
                 raise SystemDescriptionError([f"component '{self.name}': variable '{name}' has type {v.type}, "
                                               "which windquad does not set"])

@@ -37,9 +37,9 @@ from typing import Any, Callable
 import numpy as np
 import pyarrow as pa
 
+from ..errors import ExitReason, FmuError, SystemDescriptionError
 from .checks import checked, grid_steps
 from .component import DISCARD, Component, InstancePool, UnpackedFmu
-from .errors import ExitReason, FmuError, SystemDescriptionError
 from .observers import Observer, Recorder
 from .ordering import gauss_seidel_order
 from .system import SystemSpec

@@ -38,7 +38,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from .metrics import MetricSettings, wrap
+from ..campaign.metrics import MetricSettings, wrap
 
 MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_west_error", "final_west_error",
@@ -48,7 +48,8 @@ METRIC_UNITS = {
     "rms_pos_error": "m", "max_pos_error": "m", "rms_pos_error_ss": "m", "max_pos_error_ss": "m",
     "final_pos_error": "m", "settling_time": "s", "final_west_error": "m/s", "rms_west_error": "m/s",
     "final_west_static_error": "m/s", "rms_west_static_error": "m/s",
-    "rms_heading_error": "rad", "max_heading_rate": "rad/s", "max_heading_rate_error": "rad/s", "rms_tau_psi": "N.m", "rms_v_q": "m/s",
+    "rms_heading_error": "rad", "max_heading_rate": "rad/s", "max_heading_rate_error": "rad/s",
+    "rms_tau_psi": "N.m", "rms_v_q": "m/s",
     "saturation_fraction": "-", "tau_total_variation_rate": "N.m/s",
 }
 STATUS_ORDER = ("completed", "diverged", "discarded", "error", "invalid", "crashed", "timeout")

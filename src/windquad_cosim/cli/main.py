@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from .errors import FmuError, SystemDescriptionError, WindquadError
+from ..errors import FmuError, SystemDescriptionError, WindquadError
 
 
 def parse_value(text: str) -> Any:
@@ -49,10 +49,10 @@ def main() -> None:
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the recorded series as Parquet.")
 def simulate(experiment: Path, stop_time, step, algorithm, extrapolation, sets, out) -> None:
     """Run one simulation of EXPERIMENT and print a short summary."""
-    from .execution import Simulation
-    from .metrics import compute_metrics
-    from .results_io import write_parquet_atomic
-    from .system import load_system
+    from ..campaign.metrics import compute_metrics
+    from ..campaign.results_io import write_parquet_atomic
+    from ..master.execution import Simulation
+    from ..master.system import load_system
 
     overrides = parse_sets(sets)
     for key, value in (("master.stop_time", stop_time), ("master.step", step), ("master.algorithm", algorithm),
@@ -100,7 +100,7 @@ def simulate(experiment: Path, stop_time, step, algorithm, extrapolation, sets, 
 def reproduce(results_dir: Path) -> None:
     """Write RESULTS_DIR/reproduction.md and .html: the paper's figures and claims table,
     from the results of the paper_* and robustness_* campaigns."""
-    from .reproduction import headline, write_reproduction
+    from ..study.reproduction import headline, write_reproduction
 
     try:
         md, html, items = write_reproduction(results_dir)
@@ -112,8 +112,8 @@ def reproduce(results_dir: Path) -> None:
     click.echo(f"reproduction: {md} and {html}")
 
 
-from .cli_accuracy import accuracy  # noqa: E402
-from .cli_report import report  # noqa: E402
+from .accuracy import accuracy  # noqa: E402
+from .report import report  # noqa: E402
 
 main.add_command(report)
 main.add_command(accuracy)
@@ -167,8 +167,8 @@ def run_campaign_cmd(experiment, sets, workers, executor, scheduler, run_timeout
     """Run the parameter campaign of EXPERIMENT; resumable (run it again to finish)."""
     import os
 
-    from .campaign import CampaignOptions, run_campaign
-    from .experiment import load_experiment
+    from ..campaign.experiment import load_experiment
+    from ..campaign.runner import CampaignOptions, run_campaign
 
     try:
         exp = load_experiment(experiment, parse_sets(sets))
@@ -199,7 +199,7 @@ def run_campaign_cmd(experiment, sets, workers, executor, scheduler, run_timeout
     for _, r in failed.head(10).iterrows():
         click.echo(f"  {r.run_id} {r.status}: {r.message}")
     if not no_report:
-        from .report import write_report
+        from ..study.report import write_report
 
         md, html = write_report(result.directory)
         click.echo(f"report: {md} and {html}")
@@ -212,7 +212,7 @@ def run_campaign_cmd(experiment, sets, workers, executor, scheduler, run_timeout
               show_default=True, help="The component of the standard wiring the FMU would replace.")
 def check_interface_cmd(fmu: Path, role: str) -> None:
     """List every incompatibility of FMU with ROLE in the standard wiring; exit 1 if any."""
-    from .interfaces import check_interface
+    from ..master.interfaces import check_interface
 
     problems = check_interface(fmu, role)
     if not problems:

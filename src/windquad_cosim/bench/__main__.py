@@ -1,0 +1,5 @@
+import sys
+
+from .master import main
+
+sys.exit(main())
