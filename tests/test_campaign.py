@@ -17,7 +17,7 @@ import pytest
 
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.campaign.worker import execute_run
+from windquad_cosim.campaign.worker import RunTask, execute_run
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.master.component import InstancePool
@@ -120,8 +120,8 @@ def test_reused_instances_give_the_same_run_as_fresh_ones(tmp_path):
     a, b = exp.runs[0], exp.runs[3]
 
     def task(run, tag):
-        return {"run_id": run.run_id, "data": run.data, "source": "test",
-                "timeseries": str(tmp_path / tag / f"{run.run_id}.parquet"), "metrics": {}}
+        return RunTask(run_id=run.run_id, index=run.index, data=run.data, source="test",
+                       timeseries=str(tmp_path / tag / f"{run.run_id}.parquet"))
 
     pool = InstancePool()
     first = execute_run(task(a, "1"), pool)

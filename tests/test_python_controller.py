@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.metrics import compute_metrics
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.campaign.worker import execute_run
+from windquad_cosim.campaign.worker import RunTask, execute_run
 from windquad_cosim.errors import BuildError, SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_all, build_fmu
 from windquad_cosim.fmubuild.build import main as build_main
@@ -164,8 +164,8 @@ def test_reused_instances_give_the_same_run_as_fresh_ones(py_fmu, tmp_path):
         if params:
             data = {**data, "components": {**data["components"], "controller": {
                 **data["components"]["controller"], "parameters": params}}}
-        return {"run_id": r.run_id, "data": data, "source": "test",
-                "timeseries": str(tmp_path / tag / f"{r.run_id}.parquet"), "metrics": {}}
+        return RunTask(run_id=r.run_id, index=r.index, data=data, source="test",
+                       timeseries=str(tmp_path / tag / f"{r.run_id}.parquet"))
 
     pool = InstancePool()
     first = execute_run(task(line, "1"), pool)

@@ -53,6 +53,10 @@ class StudyError(WindquadError):
     """A study or report input that is missing or malformed (results folder, campaign, column)."""
 
 
+class CampaignError(WindquadError):
+    """A campaign that cannot start: bad options, an unsafe name, a results folder in use."""
+
+
 class ExitReason(enum.Enum):
     """Why a run ended; the value is what runs.parquet stores in `status`."""
 
@@ -64,6 +68,7 @@ class ExitReason(enum.Enum):
     INVALID = "invalid"        # the run's description was refused before any step
     CRASHED = "crashed"        # the worker process died (segfault, abort)
     TIMEOUT = "timeout"        # the run exceeded its time limit
+    OUT_OF_MEMORY = "out_of_memory"  # the run exceeded its memory limit (--run-memory)
 
     @property
     def ok(self) -> bool:

@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import SystemDescriptionError
 from ..master.checks import check_system
 from ..master.system import MasterSettings, SystemSpec, merge, parse_system, read_toml
+from .folder import check_name
 from .metrics import MetricSettings
 
 METHODS = ("grid", "zip", "random", "lhs", "sobol")
@@ -237,7 +238,7 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
     data = _apply(data, overrides)
     design = data.get("design")
     campaign = data.get("campaign", {})
-    name = str(campaign.get("name", path.stem))  # not system.name: experiments share their system
+    name = check_name(str(campaign.get("name", path.stem)), str(path))  # not system.name: shared by experiments
     if design is None:
         points, swept = [{}], []
     else:

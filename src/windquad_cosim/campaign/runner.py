@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import time
@@ -27,15 +27,21 @@ from typing import Callable, Iterable
 import pyarrow as pa
 
 from .. import __version__
-from ..errors import ExitReason
+from ..errors import CampaignError, ExitReason
 from ..paths import REPO_ROOT
+from ..scratch import remove_orphans
 from .experiment import Experiment, Run
+from .folder import FolderLock, campaign_folder, move, remove
 from .metrics import METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import stop_all, supervised_run
+from .worker import RunTask, stop_all, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "reused")  # reused: the run's FMU instances were reset, not loaded
+
+
+EXECUTORS = ("local", "dask")
+SCHEDULER_TIMEOUT = 5.0  # s: a scheduler that does not answer by then is reported, not waited for
 
 
 @dataclass
@@ -45,9 +51,33 @@ class CampaignOptions:
     executor: str = "local"           # local | dask
     scheduler: str | None = None      # Dask scheduler address; None: a LocalCluster
     run_timeout: float | None = None  # s per run
+    run_memory: int | None = None     # bytes of address space per worker process
     fresh: bool = False
     retry_failed: bool = False
     progress: bool = True
+
+    def problems(self) -> list[str]:
+        """What is wrong with these options, each naming the option."""
+        out = []
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            out.append(f"--workers {self.workers!r}: expected a whole number of at least 1")
+        for name, value in (("--run-timeout", self.run_timeout), ("--run-memory", self.run_memory)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                      or not math.isfinite(value) or value <= 0):
+                out.append(f"{name} {value!r}: expected a positive, finite number (leave it out for no limit)")
+        if self.executor not in EXECUTORS:
+            out.append(f"--executor {self.executor!r}: expected one of {', '.join(EXECUTORS)}")
+        if self.scheduler is not None:
+            if self.executor != "dask":
+                out.append(f"--scheduler {self.scheduler}: only used with --executor dask")
+            elif "://" not in str(self.scheduler) or not str(self.scheduler).split("://", 1)[1]:
+                out.append(f"--scheduler {self.scheduler!r}: expected an address such as tcp://host:8786")
+        return out
+
+    def check(self) -> None:
+        problems = self.problems()
+        if problems:
+            raise CampaignError("; ".join(problems))
 
 
 @dataclass
@@ -59,10 +89,10 @@ class CampaignResult:
     counts: dict[str, int] = field(default_factory=dict)
 
 
-def task_of(run: Run, exp: Experiment, directory: Path) -> dict:
-    return {"run_id": run.run_id, "index": run.index, "data": run.data, "source": f"{exp.source} run {run.index}",
-            "timeseries": str(directory / "timeseries" / f"{run.run_id}.parquet"),
-            "metrics": asdict(exp.metric_settings)}
+def task_of(run: Run, exp: Experiment, directory: Path) -> RunTask:
+    return RunTask(run_id=run.run_id, index=run.index, data=run.data, source=f"{exp.source} run {run.index}",
+                   timeseries=str(directory / "timeseries" / f"{run.run_id}.parquet"),
+                   metrics=asdict(exp.metric_settings))
 
 
 def read_journal(directory: Path) -> dict[str, dict]:
@@ -149,15 +179,18 @@ def write_manifest(exp: Experiment, directory: Path, options: CampaignOptions, s
     }, directory / "manifest.json")
 
 
+FRESH_DELETES = ("runs", "timeseries", ".tmp", "runs.parquet", "manifest.json", "report.md", "report.html",
+                 "report_files")
+
+
 def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict[str, dict]:
-    if options.fresh and directory.exists():
-        for name in ("runs", "timeseries", ".tmp"):
-            shutil.rmtree(directory / name, ignore_errors=True)
-        for name in ("runs.parquet", "manifest.json", "report.md", "report.html"):
-            (directory / name).unlink(missing_ok=True)
+    if options.fresh:
+        for name in FRESH_DELETES:
+            remove(directory / name, directory)
     (directory / "runs").mkdir(parents=True, exist_ok=True)
     (directory / "timeseries").mkdir(parents=True, exist_ok=True)
-    shutil.rmtree(directory / ".tmp", ignore_errors=True)  # leftovers of a killed write
+    for leftovers in (directory / ".tmp", directory / "runs" / ".tmp"):  # of a killed write
+        remove(leftovers, directory)
     journal = read_journal(directory)
     current = {r.run_id for r in exp.runs}
     stale = [p for p in [*(directory / "runs").glob("*.json"), *(directory / "timeseries").glob("*.parquet")]
@@ -165,8 +198,7 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
     if stale:  # runs of another version of the experiment: kept aside, out of the dataset
         aside = directory / "stale" / _dt.datetime.now().strftime("%Y%m%dT%H%M%S")
         for path in stale:
-            (aside / path.parent.name).mkdir(parents=True, exist_ok=True)
-            path.replace(aside / path.parent.name / path.name)
+            move(path, aside / path.parent.name / path.name, directory)
             journal.pop(path.stem, None)
         print(f"{exp.name}: {len(stale)} files of runs not in this experiment moved to {aside}", file=sys.stderr)
     if options.retry_failed:
@@ -192,9 +224,10 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json")
 
 
-def _local_results(tasks: list[dict], options: CampaignOptions) -> Iterable[dict]:
-    pool = ThreadPoolExecutor(max_workers=max(1, options.workers), thread_name_prefix="windquad-run")
-    pending = {pool.submit(supervised_run, t, options.run_timeout) for t in tasks}
+def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[dict]:
+    # never more processes than runs: --workers 1000 on 3 runs starts 3
+    pool = ThreadPoolExecutor(max_workers=max(1, min(options.workers, len(tasks))), thread_name_prefix="windquad-run")
+    pending = {pool.submit(supervised_run, t, options.run_timeout, options.run_memory) for t in tasks}
     try:
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -215,24 +248,28 @@ def _dask_client(options: CampaignOptions):
     # workers must be allowed to start the supervised child processes
     with dask.config.set({"distributed.worker.daemon": False}):
         if options.scheduler:
-            return Client(options.scheduler), None
+            try:
+                return Client(options.scheduler, timeout=SCHEDULER_TIMEOUT), None
+            except (OSError, TimeoutError) as exc:
+                raise CampaignError(f"--scheduler {options.scheduler}: no Dask scheduler answered within "
+                                    f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc})") from None
         cluster = LocalCluster(n_workers=max(1, options.workers), threads_per_worker=1, processes=True,
                                dashboard_address=None)
         return Client(cluster), cluster
 
 
-def _dask_results(tasks: list[dict], options: CampaignOptions, client) -> Iterable[dict]:
+def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Iterable[dict]:
     from distributed import as_completed
 
-    futures = [client.submit(supervised_run, t, options.run_timeout, key=f"run-{t['run_id']}", pure=False)
-               for t in tasks]
+    futures = [client.submit(supervised_run, t, options.run_timeout, options.run_memory, key=f"run-{t.run_id}",
+                             pure=False) for t in tasks]
     by_key = {f.key: t for f, t in zip(futures, tasks)}
     for fut in as_completed(futures):
         try:
             yield fut.result()
         except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died
             task = by_key[fut.key]
-            yield {"run_id": task["run_id"], "status": ExitReason.CRASHED.value,
+            yield {"run_id": task.run_id, "status": ExitReason.CRASHED.value,
                    "message": f"Dask worker lost: {type(exc).__name__}: {exc}"}
 
 
@@ -247,8 +284,23 @@ def _close_dask(dask_client) -> None:
 def run_campaign(exp: Experiment, options: CampaignOptions,
                  on_result: Callable[[dict], None] | None = None) -> CampaignResult:
     """Run every run of exp that has no journal entry; see the module docstring."""
-    directory = Path(options.out_dir).resolve() / exp.name
-    dask_client = _dask_client(options) if options.executor == "dask" else None  # fails before --fresh deletes
+    options.check()
+    directory = campaign_folder(options.out_dir, exp.name)
+    remove_orphans()  # scratch folders of windquad processes that were killed
+    lock = FolderLock(directory).acquire()  # before --fresh deletes anything
+    try:
+        dask_client = _dask_client(options) if options.executor == "dask" else None  # fails before --fresh too
+    except BaseException:
+        lock.release()
+        raise
+    try:
+        return _run_locked(exp, options, directory, dask_client, on_result)
+    finally:
+        lock.release()
+
+
+def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask_client,
+                on_result: Callable[[dict], None] | None) -> CampaignResult:
     try:
         journal = _prepare(exp, directory, options)
     except BaseException:

@@ -6,16 +6,24 @@ InstancePool, so consecutive runs reset instances instead of loading them.
 If the child dies (a segfault in an FMU) the run is `crashed`; if it exceeds
 the run timeout it is killed and the run is `timeout`; either way the next
 run gets a fresh child. The same Supervisor serves the local executor (one per
-thread) and Dask workers (one per worker thread)."""
+thread) and Dask workers (one per worker thread).
+
+A child dies with its parent: Linux's PR_SET_PDEATHSIG, and a check of the
+parent's pid between runs for the rest. A run's memory can be bounded
+(RLIMIT_AS in the child): a run that exceeds it is `out_of_memory`."""
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
+import os
+import resource
 import shutil
 import signal
 import tempfile
 import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +32,7 @@ import pyarrow as pa
 from ..errors import ExitReason, FmuError, SystemDescriptionError
 from ..master.component import InstancePool, unpack
 from ..master.system import parse_system
+from ..scratch import make_scratch
 from .metrics import MetricSettings, compute_metrics
 from .results_io import write_parquet_atomic
 
@@ -50,15 +59,27 @@ def run_metrics(spec, series, metric_settings: dict) -> dict:
     return {**compute_metrics(series, settings), "metric_settings": dict(metric_settings)}
 
 
-def execute_run(task: dict, pool: InstancePool | None = None) -> dict:
+@dataclass(frozen=True)
+class RunTask:
+    """What a worker needs to run one run (picklable: it travels to Dask workers)."""
+
+    run_id: str
+    index: int
+    data: dict                     # the run's resolved system description
+    source: str                    # where it came from, for messages
+    timeseries: str                # the Parquet file its series goes to
+    metrics: dict = field(default_factory=dict)  # the experiment's [metrics] settings
+
+
+def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     """Run one campaign run and write its series; returns the row for the journal."""
     from ..master.execution import Simulation
 
     t0 = time.perf_counter()
-    out: dict[str, Any] = {"run_id": task["run_id"], "status": ExitReason.COMPLETED.value, "message": ""}
+    out: dict[str, Any] = {"run_id": task.run_id, "status": ExitReason.COMPLETED.value, "message": ""}
     table = None
     try:
-        spec = parse_system(task["data"], task["source"])
+        spec = parse_system(task.data, task.source)
         sim = Simulation(spec, pool=pool)
     except SystemDescriptionError as exc:
         out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
@@ -80,33 +101,74 @@ def execute_run(task: dict, pool: InstancePool | None = None) -> dict:
         sim.close()
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
-        out.update(run_metrics(spec, table.to_pandas(), task.get("metrics", {})))
-        table = table.add_column(0, "run_id", pa.array([task["run_id"]] * table.num_rows, pa.string()))
-        write_parquet_atomic(table.replace_schema_metadata(None), Path(task["timeseries"]))
+        out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+        table = table.add_column(0, "run_id", pa.array([task.run_id] * table.num_rows, pa.string()))
+        write_parquet_atomic(table.replace_schema_metadata(None), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
 
-def _child_main(conn, scratch: str) -> None:
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _die_with_parent(parent: int) -> None:
+    """The kernel kills this process when its parent dies (Linux); elsewhere the
+    parent check between runs is the only guard."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _limit_memory(limit_bytes: int | None) -> None:
+    if limit_bytes:
+        resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+
+def _child_main(conn, scratch: str, parent: int, memory_limit: int | None = None) -> None:
+    _die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the campaign's to handle
     tempfile.tempdir = scratch  # extracted FMUs go where the supervisor removes them, crash or not
     pool = InstancePool()
+    _limit_memory(memory_limit)  # after the imports: they are the worker's, not the run's
     conn.send("ready")  # the imports are done: a run's timeout starts with the run
     try:
         while True:
             try:
+                while not conn.poll(1.0):
+                    if os.getppid() != parent:
+                        return  # orphaned: the campaign is gone
                 task = conn.recv()
             except (EOFError, OSError):
                 break  # the campaign is gone
             try:
                 result = execute_run(task, pool)
+            except MemoryError:
+                result = {"run_id": task.run_id, "status": ExitReason.OUT_OF_MEMORY.value,
+                          "message": f"run exceeded the memory limit of {_mib(memory_limit)} (--run-memory)"}
             except Exception as exc:  # a bug, not an FMU failure: report it as the run's error
-                result = {"run_id": task.get("run_id"), "status": ExitReason.ERROR.value,
+                result = {"run_id": task.run_id, "status": ExitReason.ERROR.value,
                           "message": f"{type(exc).__name__}: {exc}"}
             conn.send(result)
     finally:
         pool.close()
+
+
+def _mib(n: int | None) -> str:
+    return f"{(n or 0) / (1 << 20):.0f} MiB"
+
+
+def _vm_size(pid: int) -> int:
+    """The process's virtual memory size in bytes (what RLIMIT_AS bounds); 0 if unknown."""
+    try:
+        with open(f"/proc/{pid}/statm") as f:
+            return int(f.read().split()[0]) * resource.getpagesize()
+    except (OSError, ValueError, IndexError):
+        return 0
 
 
 STARTUP_TIMEOUT = 120.0  # s
@@ -115,16 +177,18 @@ STARTUP_TIMEOUT = 120.0  # s
 class Supervisor:
     """One child process that runs tasks; see the module docstring."""
 
-    def __init__(self, context: str = "spawn"):
+    def __init__(self, context: str = "spawn", memory_limit: int | None = None):
         self._ctx = mp.get_context(context)
         self._proc = None
         self._conn = None
+        self.memory_limit = memory_limit  # bytes of address space per child; None: unbounded
         self.started = 0  # children started (1 + restarts)
 
     def _start(self) -> None:
         parent, child = self._ctx.Pipe()
-        self._scratch = tempfile.mkdtemp(prefix="windquad-worker-")
-        self._proc = self._ctx.Process(target=_child_main, args=(child, self._scratch), daemon=True)
+        self._scratch = make_scratch("worker")  # owned by this process, which removes it
+        self._proc = self._ctx.Process(target=_child_main, args=(child, self._scratch, os.getpid(),
+                                                                 self.memory_limit), daemon=True)
         self._proc.start()
         child.close()
         self._conn = parent
@@ -133,11 +197,11 @@ class Supervisor:
         if not (parent.poll(STARTUP_TIMEOUT) and parent.recv() == "ready"):
             raise RuntimeError(f"a worker process did not start within {STARTUP_TIMEOUT} s")
 
-    def _dead(self, status: ExitReason, message: str, task: dict) -> dict:
+    def _dead(self, status: ExitReason, message: str, task: RunTask) -> dict:
         self.stop()
-        return {"run_id": task["run_id"], "status": status.value, "message": message}
+        return {"run_id": task.run_id, "status": status.value, "message": message}
 
-    def run(self, task: dict, timeout: float | None = None) -> dict:
+    def run(self, task: RunTask, timeout: float | None = None) -> dict:
         if self._proc is None or not self._proc.is_alive():
             try:
                 self._start()
@@ -145,9 +209,13 @@ class Supervisor:
                 return self._dead(ExitReason.CRASHED, f"the worker process could not start: {exc}", task)
         t0 = time.monotonic()
         self._conn.send(task)
+        poll = 0.02 if self.memory_limit else 0.2  # a leak is watched closely
+        peak = 0
         while True:
             left = None if timeout is None else timeout - (time.monotonic() - t0)
-            wait = 0.2 if left is None else max(0.0, min(0.2, left))
+            wait = poll if left is None else max(0.0, min(poll, left))
+            if self.memory_limit:
+                peak = max(peak, _vm_size(self._proc.pid))
             ready = False
             try:
                 ready = self._conn.poll(wait)
@@ -162,6 +230,10 @@ class Supervisor:
                 code = self._proc.exitcode
                 how = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
                        else f"exit code {code}")
+                if self.memory_limit and peak >= 0.8 * self.memory_limit:
+                    return self._dead(ExitReason.OUT_OF_MEMORY, f"worker process died ({how}) at "
+                                      f"{_mib(peak)} of address space, against the memory limit of "
+                                      f"{_mib(self.memory_limit)} (--run-memory)", task)
                 return self._dead(ExitReason.CRASHED, f"worker process died ({how}) during the run; "
                                   "a fresh worker takes the next run", task)
             if left is not None and left <= 0:
@@ -183,11 +255,14 @@ _all: list[Supervisor] = []
 _all_lock = threading.Lock()
 
 
-def thread_supervisor() -> Supervisor:
+def thread_supervisor(memory_limit: int | None = None) -> Supervisor:
     """The calling thread's Supervisor (made on first use)."""
     sup = getattr(_local, "supervisor", None)
+    if sup is not None and sup.memory_limit != memory_limit:
+        sup.stop()
+        sup = None
     if sup is None:
-        sup = _local.supervisor = Supervisor()
+        sup = _local.supervisor = Supervisor(memory_limit=memory_limit)
         with _all_lock:
             _all.append(sup)
     return sup
@@ -200,11 +275,11 @@ def stop_all() -> None:
         _all.clear()
 
 
-def supervised_run(task: dict, timeout: float | None) -> dict:
+def supervised_run(task: RunTask, timeout: float | None, memory_limit: int | None = None) -> dict:
     """What an executor calls: run the task in this thread's supervised child.
     In a daemonic process (which may not start children) run in-process."""
     if mp.current_process().daemon:
         pool = getattr(_local, "pool", None) or InstancePool()
         _local.pool = pool
         return execute_run(task, pool)
-    return thread_supervisor().run(task, timeout)
+    return thread_supervisor(memory_limit).run(task, timeout)

@@ -19,7 +19,6 @@ import hashlib
 import itertools
 import shutil
 import sys
-import tempfile
 import threading
 import weakref
 from dataclasses import dataclass
@@ -41,6 +40,8 @@ from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ModelDescription
 
 from ..errors import FmuError, SystemDescriptionError
+from ..scratch import make_scratch
+from .archive import check_archive, check_fmi_version
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 OK, WARNING, DISCARD = 0, 1, 2
@@ -103,11 +104,14 @@ def unpack(path: Path | str) -> UnpackedFmu:
     with _unpack_lock:
         hit = _unpacked.get(key)
         if hit is None:
+            check_archive(path)
+            version = _declared_fmi_version(path)
+            check_fmi_version(path, version)
             try:
                 md = read_model_description(str(path))
             except Exception as exc:  # fmpy raises plain exceptions for bad archives and XML
                 raise SystemDescriptionError([f"{path} is not a readable FMU: {exc}"]) from exc
-            target = tempfile.mkdtemp(prefix=f"windquad-{path.stem}-")
+            target = make_scratch(f"fmu-{path.stem}")
             try:
                 directory = extract(str(path), target)
             except Exception as exc:
@@ -117,6 +121,18 @@ def unpack(path: Path | str) -> UnpackedFmu:
                 atexit.register(release_unpacked)  # the process's extracted FMUs go with it
             hit = _unpacked[key] = UnpackedFmu(path, sha256_of(path), directory, md)
         return hit
+
+
+def _declared_fmi_version(path: Path) -> str:
+    """fmiVersion from the root element, read before fmpy guesses (it takes 1.0 for 3.0)."""
+    import re
+    import zipfile
+    with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+        head = f.read(4096).decode("utf-8", "replace")
+    m = re.search(r"<fmiModelDescription\b[^>]*?\bfmiVersion\s*=\s*[\"']([^\"']*)[\"']", head, re.S)
+    if m is None:
+        raise SystemDescriptionError([f"{path}: modelDescription.xml declares no fmiVersion"])
+    return m.group(1)
 
 
 def release_unpacked() -> None:

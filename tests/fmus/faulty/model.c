@@ -1,5 +1,7 @@
 /* Misbehaves on purpose: the campaign must survive it. */
 #include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "cosim.h"
 
@@ -21,6 +23,11 @@ Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
         volatile int spin = 1;
         while (spin) {
         }
+    }
+    if (t >= m->v.fault_time && m->v.mode == 4) {
+        size_t n = (size_t)m->v.leak_mb << 20;
+        char *p = malloc(n);
+        memset(p, 1, n);  /* unchecked, as a leaking FMU is: NULL here is a crash */
     }
     return STATUS_OK;
 }
