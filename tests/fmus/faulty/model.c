@@ -5,6 +5,8 @@
 
 #include "cosim.h"
 
+static void *volatile leak_sink;  /* mode 4 only: a leak is global state by nature */
+
 Status model_initialize(Instance *inst, ModelData *m) {
     (void)inst; (void)m;
     return STATUS_OK;
@@ -28,6 +30,7 @@ Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
         size_t n = (size_t)m->v.leak_mb << 20;
         char *p = malloc(n);
         memset(p, 1, n);  /* unchecked, as a leaking FMU is: NULL here is a crash */
+        leak_sink = p;    /* escapes, so the compiler cannot drop the allocation */
     }
     return STATUS_OK;
 }

@@ -1,0 +1,285 @@
+"""Nothing destroyed, nothing unbounded: campaign names, the results folder's lock,
+deletes that stay inside it, option bounds, memory limits, FMU archives checked
+before extraction, workers that die with their parent, scratch folders cleaned."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import zipfile
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from windquad_cosim.campaign import worker
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.folder import FolderLock, check_name, remove
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+from windquad_cosim.errors import CampaignError, SystemDescriptionError
+from windquad_cosim.fmubuild.build import build_fmu
+from windquad_cosim.master.component import unpack
+from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.scratch import make_scratch, remove_orphans
+
+
+@pytest.fixture(scope="module")
+def faulty_fmu() -> Path:
+    return build_fmu(REPO_ROOT / "tests" / "fmus" / "faulty", "2.0", REPO_ROOT / "build" / "test-fmus").resolve()
+
+
+def faulty_experiment(tmp_path: Path, fmu: Path, name: str = "faulty", design: str = "", stop: float = 0.2,
+                      extra: str = "") -> Path:
+    path = tmp_path / f"{name.replace('/', '_')}.toml"
+    path.write_text(textwrap.dedent(f"""
+        connections = []
+        [campaign]
+        name = "{name}"
+        [components.f]
+        fmu = "{fmu}"
+        {extra}
+        [master]
+        step = 0.01
+        stop_time = {stop}
+        [record]
+        interval = 0.01
+        variables = ["f.y"]
+        """) + textwrap.dedent(design))
+    return path
+
+
+ZIP3 = """
+[design]
+method = "zip"
+[design.values]
+"f.fault_time" = [0.05, 0.06, 0.07]
+"""
+
+
+# -- campaign names and deletes ------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["../victim", "/tmp/victim", "a/b", "..", ".", "", "x" * 200, "a b"])
+def test_campaign_name_that_leaves_the_results_folder_is_refused(tmp_path, faulty_fmu, name):
+    victim = tmp_path / "victim"
+    (victim / ".tmp").mkdir(parents=True)
+    (victim / "runs.parquet").write_text("precious")
+    path = faulty_experiment(tmp_path, faulty_fmu, name=name.replace('"', ""))
+    with pytest.raises(CampaignError, match="not a plain name"):
+        load_experiment(path)
+    assert (victim / ".tmp").is_dir() and (victim / "runs.parquet").read_text() == "precious"
+
+
+def test_plain_names_pass():
+    for name in ("paper_sinusoid", "run-1", "v1.2", "A_b-C.d"):
+        assert check_name(name) == name
+
+
+def test_fresh_deletes_a_link_never_what_it_points_to(tmp_path, faulty_fmu):
+    exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
+    out = tmp_path / "res"
+    run_campaign(exp, CampaignOptions(out_dir=out, workers=1, progress=False))
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "keep.json").write_text("{}")
+    folder = out / "faulty"
+    (folder / "report_files").symlink_to(outside)   # a link planted where --fresh deletes
+    result = run_campaign(exp, CampaignOptions(out_dir=out, workers=1, progress=False, fresh=True))
+    assert result.ran == 3
+    assert (outside / "keep.json").read_text() == "{}"
+
+
+def test_remove_refuses_a_target_outside_the_folder(tmp_path):
+    root = tmp_path / "res"
+    root.mkdir()
+    (tmp_path / "other").write_text("x")
+    with pytest.raises(CampaignError, match="outside the results folder"):
+        remove(root / ".." / "other", root)
+    assert (tmp_path / "other").exists()
+
+
+# -- the lock ------------------------------------------------------------------------------
+
+def test_second_process_on_a_folder_in_use_is_refused_and_destroys_nothing(tmp_path, faulty_fmu):
+    exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
+    out = tmp_path / "res"
+    run_campaign(exp, CampaignOptions(out_dir=out, workers=1, progress=False))
+    folder = out / "faulty"
+    finished = sorted(p.name for p in (folder / "runs").glob("*.json"))
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import sys, time
+        from windquad_cosim.campaign.folder import FolderLock
+        FolderLock({str(folder)!r}).acquire()
+        print("locked", flush=True)
+        time.sleep(60)
+        """)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(CampaignError, match=rf"in use by another windquad process \(pid {holder.pid}\)"):
+            run_campaign(exp, CampaignOptions(out_dir=out, workers=1, progress=False, fresh=True))
+        assert sorted(p.name for p in (folder / "runs").glob("*.json")) == finished
+    finally:
+        holder.kill()
+        holder.wait()
+    # the kernel released the lock of the killed holder
+    with FolderLock(folder):
+        pass
+
+
+# -- options ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"workers": 0}, "--workers 0"), ({"workers": -3}, "--workers -3"),
+    ({"run_timeout": 0.0}, "--run-timeout 0.0"), ({"run_timeout": -5.0}, "--run-timeout -5.0"),
+    ({"run_timeout": math.nan}, "--run-timeout nan"), ({"run_timeout": math.inf}, "--run-timeout inf"),
+    ({"run_memory": 0}, "--run-memory 0"),
+    ({"scheduler": "tcp://127.0.0.1:8786"}, "only used with --executor dask"),
+    ({"executor": "dask", "scheduler": "not a url"}, "expected an address"),
+    ({"executor": "threads"}, "--executor 'threads'"),
+])
+def test_bad_campaign_options_are_refused_before_anything_is_touched(tmp_path, faulty_fmu, kwargs, match):
+    exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
+    with pytest.raises(CampaignError, match=match):
+        run_campaign(exp, CampaignOptions(out_dir=tmp_path / "res", progress=False, **kwargs))
+    assert not (tmp_path / "res").exists()
+
+
+def test_a_scheduler_that_does_not_answer_fails_within_seconds(tmp_path, faulty_fmu):
+    pytest.importorskip("distributed")
+    exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
+    t0 = time.monotonic()
+    with pytest.raises(CampaignError, match="no Dask scheduler answered"):
+        run_campaign(exp, CampaignOptions(out_dir=tmp_path / "res", executor="dask",
+                                          scheduler="tcp://127.0.0.1:9", progress=False))
+    assert time.monotonic() - t0 < 20
+
+
+def test_workers_are_capped_at_the_number_of_runs(tmp_path, faulty_fmu):
+    exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
+    seen = []
+    run_campaign(exp, CampaignOptions(out_dir=tmp_path / "res", workers=1000, progress=False),
+                 on_result=lambda r: seen.append(len(worker._all)))
+    assert seen and max(seen) <= 3
+
+
+def test_a_leaking_fmu_is_stopped_at_the_memory_limit(tmp_path, faulty_fmu):
+    path = faulty_experiment(tmp_path, faulty_fmu, stop=1.0, design="""
+        [design]
+        method = "zip"
+        [design.values]
+        "f.mode" = [4, 0]
+        "f.leak_mb" = [64, 64]
+        """)
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "res", workers=1,
+                                                                 run_memory=1 << 30, progress=False))
+    runs = pd.read_parquet(result.directory / "runs.parquet").sort_values("index")
+    assert list(runs.status) == ["out_of_memory", "completed"]
+    assert "memory limit of 1024 MiB" in runs.message.iloc[0]
+
+
+# -- FMU archives ------------------------------------------------------------------------------
+
+MD = '<?xml version="1.0"?><fmiModelDescription fmiVersion="{v}" modelName="m" guid="x"></fmiModelDescription>'
+
+
+def _zip(path: Path, entries: dict[str, bytes]) -> Path:
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    return path
+
+
+def test_zip_bomb_is_refused_from_the_zip_directory(tmp_path):
+    bomb = _zip(tmp_path / "bomb.fmu", {"modelDescription.xml": MD.format(v="2.0").encode(),
+                                         "resources/zeros.bin": bytes(64 << 20)})
+    assert bomb.stat().st_size < 1 << 20
+    with pytest.raises(SystemDescriptionError, match="WINDQUAD_FMU_MAX_RATIO=200"):
+        unpack(bomb)
+    assert not list(Path(os.environ.get("TMPDIR", "/tmp")).glob(f"windquad-{os.getpid()}-fmu-bomb-*"))
+
+
+def test_archive_limits_can_be_configured(tmp_path, monkeypatch):
+    fmu = _zip(tmp_path / "big.fmu", {"modelDescription.xml": MD.format(v="2.0").encode(),
+                                       "resources/a.bin": bytes(1000), "resources/b.bin": bytes(1000)})
+    monkeypatch.setenv("WINDQUAD_FMU_MAX_FILES", "2")
+    with pytest.raises(SystemDescriptionError, match="3 files in the archive, more than WINDQUAD_FMU_MAX_FILES=2"):
+        unpack(fmu)
+    monkeypatch.setenv("WINDQUAD_FMU_MAX_FILES", "lots")
+    with pytest.raises(SystemDescriptionError, match="WINDQUAD_FMU_MAX_FILES='lots': expected a positive number"):
+        unpack(fmu)
+
+
+def test_an_entry_that_escapes_the_extraction_folder_is_refused(tmp_path):
+    fmu = _zip(tmp_path / "slip.fmu", {"modelDescription.xml": MD.format(v="2.0").encode(),
+                                        "../../evil.so": b"x"})
+    with pytest.raises(SystemDescriptionError, match="outside the extraction folder"):
+        unpack(fmu)
+
+
+def test_fmi_1_is_refused_by_name(tmp_path):
+    fmu = _zip(tmp_path / "old.fmu", {"modelDescription.xml": MD.format(v="1.0").encode()})
+    with pytest.raises(SystemDescriptionError, match="FMI 1.0 is not supported"):
+        unpack(fmu)
+
+
+# -- processes and scratch folders ---------------------------------------------------------------
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def test_workers_die_with_their_killed_parent(tmp_path, faulty_fmu):
+    path = faulty_experiment(tmp_path, faulty_fmu, design="""
+        [design]
+        method = "zip"
+        [design.values]
+        "f.mode" = [2, 2]
+        "f.fault_time" = [0.0, 0.0]
+        """)
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, "-m", "windquad_cosim", "run-campaign", str(path), "--workers", "2",
+                             "--out-dir", str(tmp_path / "res"), "--no-report"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    kids: list[int] = []
+    while time.monotonic() < deadline and len(kids) < 2:  # two workers spinning in their FMU
+        kids = [k for k in _children(proc.pid) if "multiprocessing" in Path(f"/proc/{k}/cmdline").read_text()]
+        time.sleep(0.1)
+    assert len(kids) >= 2
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(Path(f"/proc/{k}").exists() for k in kids):
+        time.sleep(0.05)
+    assert not any(Path(f"/proc/{k}").exists() for k in kids), "workers outlived their parent"
+    assert list(tmp_path.glob(f"windquad-{proc.pid}-*")), "the killed process's scratch folders were left..."
+    remove_orphans(str(tmp_path))
+    assert not list(tmp_path.glob(f"windquad-{proc.pid}-*")), "... and the next start removes them"
+
+
+def test_orphan_scratch_folders_of_live_processes_are_kept(tmp_path):
+    mine = Path(make_scratch("x"))
+    try:
+        dead = tmp_path / "windquad-999999999-worker-abc"
+        dead.mkdir()
+        live = tmp_path / f"windquad-{os.getppid()}-worker-abc"
+        live.mkdir()
+        unrelated = tmp_path / "windquad-notapid"
+        unrelated.mkdir()
+        removed = remove_orphans(str(tmp_path))
+        assert removed == [dead] and live.exists() and unrelated.exists() and mine.exists()
+    finally:
+        mine.rmdir()
