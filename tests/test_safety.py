@@ -283,3 +283,43 @@ def test_orphan_scratch_folders_of_live_processes_are_kept(tmp_path):
         assert removed == [dead] and live.exists() and unrelated.exists() and mine.exists()
     finally:
         mine.rmdir()
+
+
+@pytest.mark.slow
+def test_main_process_killed_ten_times_loses_and_duplicates_nothing(tmp_path, faulty_fmu):
+    """SIGKILL the main process alone at random moments, rerun after each: at the end every run is
+    present exactly once, no process is left running and no scratch folder is left."""
+    import random
+
+    path = faulty_experiment(tmp_path, faulty_fmu, name="killed", stop=0.5, design="""
+        [design]
+        method = "grid"
+        [design.values]
+        "f.fault_time" = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+        "f.leak_mb" = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+        """)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    cmd = [sys.executable, "-m", "windquad_cosim", "run-campaign", str(path), "--workers", "2",
+           "--out-dir", str(tmp_path / "res"), "--no-report"]
+    journal = tmp_path / "res" / "killed" / "runs"
+    rng = random.Random(7)
+    pids = []
+    for _ in range(10):
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        pids.append(proc.pid)
+        time.sleep(rng.uniform(0.3, 2.5))
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    runs = pd.read_parquet(tmp_path / "res" / "killed" / "runs.parquet")
+    assert len(runs) == 60 and runs.run_id.is_unique and set(runs.status) == {"completed"}
+    assert len(list(journal.glob("*.json"))) == 60
+    series = pd.read_parquet(tmp_path / "res" / "killed" / "timeseries")
+    assert series.groupby("run_id").size().size == 60
+    assert not (series.groupby(["run_id", "time"]).size() > 1).any(), "a run's rows appear twice"
+    for pid in pids:
+        assert not _children(pid), f"processes of the killed campaign {pid} are still running"
+    assert list(scratch.iterdir()) == [], "scratch folders were left behind"
