@@ -223,7 +223,7 @@ seed = 3
     ('[design]\nmethod = "grid"\n[design.values]\n"wind.a_x" = [-1.0]\n', "wind.a_x = -1.0 is below its minimum"),
     ('[design]\nmethod = "grid"\n[design.values]\n"contrller.K_s_x" = [1.0]\n',
      "no component 'contrller' (did you mean 'controller'?)"),
-    ('[metrics]\ntransiet = 3.0\n', "metrics has no setting 'transiet' (did you mean 'transient'?)"),
+    ('[metrics]\ntransiet = 3.0\n', "unknown key 'metrics.transiet' (did you mean 'transient'?)"),
 ])
 def test_bad_experiment_is_rejected_before_any_run(tmp_path, body, expected):
     path = experiment(tmp_path, body)

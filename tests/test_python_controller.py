@@ -33,6 +33,15 @@ from windquad_cosim.paths import MODELS_DIR, REPO_ROOT, built_fmu, fmu_build_dir
 TEMPLATE = PYTHON_FMUS_DIR / "controller_py.py"
 STRAIGHT_LINE = REPO_ROOT / "experiments" / "straight_line.toml"
 COMPARISON = REPO_ROOT / "experiments" / "controller_comparison.toml"
+
+
+@pytest.fixture(scope="module")
+def comparison_system(tmp_path_factory) -> Path:
+    """The comparison's system without its design (a design is not inherited through extends)."""
+    path = tmp_path_factory.mktemp("comparison") / "comparison_system.toml"
+    path.write_text(f'extends = "{COMPARISON}"\n')
+    return path
+
 CONTROLLERS = ("controller", "controller_nominal", "controller_pid", "controller_dob", "controller_py")
 TIMING = ["wall_time_s", "setup_s", "init_s", "step_s", "write_s", "reused"]  # differ between executors
 
@@ -128,22 +137,22 @@ def test_tracks_the_straight_line_and_estimates_the_static_wind(py_fmu):
     assert np.abs(df["controller.tau_psi"]).max() <= 50.0
 
 
-def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu):
+def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
     """The template is MODEL.md section 4 with sliding = false, heading_ff = false:
     the C controller with those switches flies the same flight, to rounding."""
     for scenario in ({}, {"master.stop_time": 60.0, "reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0}):
-        py = run(COMPARISON, {"controller.fmu": str(py_fmu), **scenario})
-        c = run(COMPARISON, {"controller.sliding": False, "controller.heading_ff": False, **scenario})
+        py = run(comparison_system, {"controller.fmu": str(py_fmu), **scenario})
+        c = run(comparison_system, {"controller.sliding": False, "controller.heading_ff": False, **scenario})
         for col in ("plant.x", "plant.y", "plant.psi", "controller.v_q", "controller.tau_psi",
                     "controller.w_hat_x", "controller.w_hat_y"):
             np.testing.assert_allclose(py[col], c[col], rtol=0, atol=1e-9, err_msg=col)
 
 
 @pytest.mark.parametrize("fmu", ["controller_py", "controller", "@fmus/controller_py"])
-def test_swap_from_the_command_line(py_fmu, fmu):
+def test_swap_from_the_command_line(py_fmu, fmu, comparison_system):
     if not fmu.startswith("@"):  # a path relative to the working directory
         fmu = os.path.relpath(built_fmu(fmu, "2.0"), REPO_ROOT)
-    for experiment in (STRAIGHT_LINE, COMPARISON):  # the comparison without its design: the same flight
+    for experiment in (STRAIGHT_LINE, comparison_system):  # the comparison without its design: the same flight
         out = subprocess.run([sys.executable, "-m", "windquad_cosim", "simulate", str(experiment),
                               "--set", f"controller.fmu={fmu}", "--stop-time", "30"],
                              capture_output=True, text=True, cwd=REPO_ROOT)
@@ -297,11 +306,11 @@ def test_check_interface_names_the_variable(broken):
 
 def test_simulation_refuses_it_before_instantiating(broken):
     fmu, _, system_msg = broken
-    spec = load_system(COMPARISON, {"controller.fmu": str(fmu)})
+    spec = load_system(STRAIGHT_LINE, {"controller.fmu": str(fmu)})
     with pytest.raises(SystemDescriptionError) as info:
         Simulation(spec)
     assert system_msg in str(info.value)
-    out = subprocess.run([sys.executable, "-m", "windquad_cosim", "simulate", str(COMPARISON),
+    out = subprocess.run([sys.executable, "-m", "windquad_cosim", "simulate", str(STRAIGHT_LINE),
                           "--set", f"controller.fmu={fmu}"], capture_output=True, text=True)
     assert out.returncode != 0 and system_msg in out.stderr
 

@@ -31,11 +31,25 @@ import numpy as np
 
 from ..errors import SystemDescriptionError
 from ..master.checks import check_system
+from ..master.schema import INTEGER, NUMBER, STRING, SYSTEM, VALUE, ListOf, MapOf, Table
 from ..master.system import MasterSettings, SystemSpec, merge, parse_system, read_toml
 from .folder import check_name
 from .metrics import MetricSettings
 
 METHODS = ("grid", "zip", "random", "lhs", "sobol")
+
+# The tables an experiment adds to a system file (master/schema.py declares the system's).
+EXPERIMENT = SYSTEM.extended(
+    campaign=Table({"name": STRING, "description": STRING}),
+    design=Table({
+        "method": STRING, "samples": INTEGER, "seed": INTEGER, "replicates": INTEGER, "seed_parameter": STRING,
+        "values": MapOf(ListOf(VALUE), "lists of values"),
+        "ranges": MapOf(ListOf(NUMBER, "[low, high] numbers"), "[low, high] ranges"),
+        "links": MapOf(STRING, "'comp.param' names"),
+    }),
+    metrics=Table({name: NUMBER for name in MetricSettings.__dataclass_fields__}),
+    report=Table({"selected_runs": ListOf(STRING, "run ids")}),
+)
 
 
 @dataclass
@@ -222,7 +236,7 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
     """Read, expand and check an experiment; raises SystemDescriptionError
     listing every problem before anything runs."""
     path = Path(path)
-    data = read_toml(path)
+    data = read_toml(path, EXPERIMENT)
     problems: list[str] = []
     design_values = data.get("design", {}).get("values", {}) if isinstance(data.get("design"), dict) else {}
     for key, vals in (design_values.items() if isinstance(design_values, dict) else ()):

@@ -19,10 +19,11 @@ from typing import Any
 
 from ..errors import SystemDescriptionError
 from ..paths import built_fmu
+from .schema import SYSTEM, Table, schema_problems
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")
-NOT_INHERITED = ("design", "campaign")  # an experiment's design belongs to the file that states it
+NOT_INHERITED = ("design", "campaign", "report")  # an experiment's design belongs to the file that states it
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.([^\s]+)\s*->\s*([A-Za-z_]\w*)\.([^\s]+)\s*$")
 
 
@@ -120,26 +121,38 @@ def _resolve_fmu(text: str, base_dir: Path, fmi_version: str) -> Path:
     return path if path.is_absolute() else (base_dir / path).resolve()
 
 
-def read_toml(path: Path, _chain: tuple[Path, ...] = ()) -> dict:
+def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ()) -> dict:
     """Read a TOML file with its `extends` chain resolved; FMU paths are made
-    absolute relative to the file that names them."""
+    absolute relative to the file that names them. Every file of the chain is
+    checked against `schema` as read (master/schema.py)."""
     path = Path(path).resolve()
+    where = f"{_chain[-1]}: extends" if _chain else "file"
     if path in _chain:
         raise SystemDescriptionError([f"'extends' loops back to {path}"], str(_chain[0]))
+    if path.is_dir():
+        raise SystemDescriptionError([f"{where} {path} is a directory, expected a TOML file"])
     try:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
-        where = f"{_chain[-1]}: extends" if _chain else "file"
         raise SystemDescriptionError([f"{where} {path} does not exist"]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SystemDescriptionError([f"{where} {path} cannot be read: {exc}"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise SystemDescriptionError([f"not valid TOML: {exc}"], str(path)) from None
+    if _chain:  # a base file's own experiment tables are not inherited: not this read's to check
+        for own in NOT_INHERITED:
+            if own not in schema.fields:
+                data.pop(own, None)
+    problems = schema_problems(data, schema)
+    if problems:
+        raise SystemDescriptionError(problems, str(path))
     for comp in data.get("components", {}).values():
-        if isinstance(comp, dict) and isinstance(comp.get("fmu"), str) and not comp["fmu"].startswith("@"):
+        if isinstance(comp.get("fmu"), str) and not comp["fmu"].startswith("@"):
             comp["fmu"] = str(_resolve_fmu(comp["fmu"], path.parent, "2.0"))
     parent = data.pop("extends", None)
     if parent is None:
         return data
-    base = read_toml(path.parent / parent, (*_chain, path))
+    base = read_toml(path.parent / parent, schema, (*_chain, path))
     for own in NOT_INHERITED:
         base.pop(own, None)
     return merge(base, data)
@@ -216,9 +229,10 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
                       source=source, raw=data)
 
 
-def load_system(path: Path | str, overrides: dict[str, Any] | None = None) -> SystemSpec:
-    """Read a system (or experiment) file and apply comp.param=value overrides."""
-    spec = parse_system(read_toml(Path(path)), str(path))
+def load_system(path: Path | str, overrides: dict[str, Any] | None = None, schema: Table = SYSTEM) -> SystemSpec:
+    """Read a system file and apply comp.param=value overrides (an experiment's
+    tables are the campaign layer's: campaign.experiment reads those)."""
+    spec = parse_system(read_toml(Path(path), schema), str(path))
     for key, value in (overrides or {}).items():
         spec.set_value(key, value)
     return spec
