@@ -1,5 +1,4 @@
-"""`windquad report RESULTS_DIR`: the Markdown and HTML report of a campaign
-(registered on the main group in cli/main.py)."""
+"""`windquad report RESULTS_DIR`: the Markdown and HTML report of a campaign."""
 
 from __future__ import annotations
 
@@ -7,19 +6,22 @@ from pathlib import Path
 
 import click
 
+from .options import ResultsDir
+
 
 @click.command()
-@click.argument("results_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.argument("results_dir", type=ResultsDir("runs.parquet"))
 @click.option("--selected", type=click.IntRange(min=0), default=None, metavar="N",
               help="Draw time series for the first N completed runs (default 4, at most 8) "
                    "when manifest.json lists no selected_runs.")
 def report(results_dir: Path, selected: int | None) -> None:
-    """Write RESULTS_DIR/report.md and a self-contained RESULTS_DIR/report.html."""
+    """Write the report of a campaign.
+
+    RESULTS_DIR is a campaign's results folder (OUT_DIR/<campaign> of run-campaign,
+    with runs.parquet); writes RESULTS_DIR/report.md and a self-contained
+    RESULTS_DIR/report.html."""
     from ..study.report import write_report
 
-    try:
-        md, page = write_report(results_dir, selected)
-    except (FileNotFoundError, ValueError) as exc:
-        raise click.ClickException(str(exc)) from None
+    md, page = write_report(results_dir, selected)
     click.echo(f"wrote {md}")
     click.echo(f"wrote {page}")

@@ -1,0 +1,82 @@
+"""`windquad run-campaign EXPERIMENT`: every run of an experiment's design, resumable."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .exitcodes import ExitCode
+from .format import table
+from .options import parse_sets
+
+SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_west_error", "rms_heading_error", "max_heading_rate")
+
+
+@click.command("run-campaign")
+@click.argument("experiment", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets,
+              help="Override a value in every run, e.g. controller.K_p_x=2 (comp.fmu=PATH swaps an FMU); repeatable.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes (default: one per core).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
+              help="Run on local worker processes or on a Dask cluster.")
+@click.option("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786 "
+              "(default: a LocalCluster).")
+@click.option("--run-timeout", type=float, help="Seconds a run may take before its worker is killed (default: none).")
+@click.option("--out-dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+              help="Folder of the campaigns' results; this campaign's go to OUT_DIR/<campaign name>/.")
+@click.option("--dry-run", is_flag=True, help="Print the table of runs and exit.")
+@click.option("--fresh", is_flag=True, help="Delete earlier results of this campaign and start over.")
+@click.option("--retry-failed", is_flag=True, help="Run again the runs that did not complete.")
+@click.option("--no-report", is_flag=True, help="Do not write the report at the end.")
+def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None, executor: str,
+                     scheduler: str | None, run_timeout: float | None, out_dir: Path, dry_run: bool, fresh: bool,
+                     retry_failed: bool, no_report: bool) -> None:
+    """Run the parameter campaign of EXPERIMENT; resumable.
+
+    EXPERIMENT is an experiment TOML file with a [design] section. Finished runs
+    are kept: run the same command again (also after Ctrl-C or a crash) to finish.
+    Writes runs.parquet, timeseries/ and the report (see `windquad report`)."""
+    import os
+
+    from ..campaign.experiment import load_experiment
+    from ..campaign.runner import CampaignOptions, run_campaign
+
+    exp = load_experiment(experiment, sets)
+    if dry_run:
+        rows = [{"index": r.index, "run_id": r.run_id, **r.values} for r in exp.runs]
+        click.echo(f"{exp.name}: {len(exp.runs)} runs")
+        click.echo(table(rows, ["index", "run_id", *exp.swept]))
+        return
+    options = CampaignOptions(out_dir=out_dir, workers=workers or os.cpu_count() or 1, executor=executor,
+                              scheduler=scheduler, run_timeout=run_timeout, fresh=fresh, retry_failed=retry_failed)
+    try:
+        result = run_campaign(exp, options)
+    except KeyboardInterrupt:
+        click.echo("\ninterrupted: finished runs are kept; run the same command again to continue", err=True)
+        raise click.exceptions.Exit(ExitCode.INTERRUPTED) from None
+    except OSError as exc:  # the results folder, or a Dask scheduler that does not answer: not a bug
+        raise click.ClickException(f"{exc}; finished runs are kept") from None
+    _summary(exp, result, no_report)
+
+
+def _summary(exp, result, no_report: bool) -> None:
+    """The counts, the runs table with the main metrics, the failures, and the report."""
+    import pandas as pd
+
+    runs = pd.read_parquet(result.directory / "runs.parquet")
+    click.echo(f"\n{exp.name}: {result.total} runs, {result.ran} ran now, {result.skipped} already done; "
+               + ", ".join(f"{n} {s}" for s, n in sorted(result.counts.items())))
+    cols = ["run_id", "status", *exp.swept, *SUMMARY_METRICS]
+    click.echo(table(runs.sort_values("index").to_dict("records"), [c for c in cols if c in runs.columns], limit=25))
+    failed = runs[runs.status != "completed"]
+    for _, r in failed.head(10).iterrows():
+        click.echo(f"  {r.run_id} {r.status}: {r.message}")
+    if not no_report:
+        from ..study.report import write_report
+
+        md, html = write_report(result.directory)
+        click.echo(f"report: {md} and {html}")
+    click.echo(f"results: {result.directory}/runs.parquet, {result.directory}/timeseries/")

@@ -1,0 +1,38 @@
+"""How the commands print values and tables: one number format, one table layout."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import PurePath
+from typing import Any
+
+
+def number(value: float) -> str:
+    """A measured quantity: 4 significant digits are what a summary needs."""
+    return f"{value:.4g}"
+
+
+def cell(value: Any) -> str:
+    """A value in a table cell: numbers via number(), lists element by element, an FMU
+    path by its file name (the table stays narrow; runs.parquet has the path)."""
+    if hasattr(value, "tolist"):  # numpy scalars and arrays (pandas hands them out) as Python values
+        value = value.tolist()
+    if isinstance(value, float):
+        return number(value)
+    if isinstance(value, list | tuple):
+        return " ".join(cell(v) for v in value)
+    if isinstance(value, str) and value.endswith(".fmu"):
+        return PurePath(value).name
+    return str(value)
+
+
+def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], limit: int | None = None) -> str:
+    """Left-aligned columns two spaces apart, a header line first; past `limit` rows, a
+    '... N more' line instead of the rest."""
+    shown = rows if limit is None else rows[:limit]
+    cells = [[cell(r.get(c, "")) for c in columns] for r in shown]
+    widths = [max([len(c), *(len(r[i]) for r in cells)]) for i, c in enumerate(columns)]
+    lines = ["  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in [list(columns), *cells]]
+    if limit is not None and len(rows) > limit:
+        lines.append(f"... {len(rows) - limit} more")
+    return "\n".join(lines)

@@ -1,0 +1,47 @@
+"""Parameter types and callbacks the commands share: --set overrides and campaign
+results folders. Bad values become click usage errors (exit code 2) naming the option."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import click
+
+
+def parse_value(text: str) -> Any:
+    """A --set value as TOML reads it (1.5, true, "x"); a bare word stays a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_sets(ctx: click.Context | None, param: click.Parameter | None, items: tuple[str, ...]) -> dict[str, Any]:
+    """The --set items as {comp.param: value}; a click callback, so bad syntax is a usage error."""
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or "." not in key:
+            raise click.BadParameter(f"'{item}' is not comp.param=value", ctx=ctx, param=param)
+        out[key.strip()] = parse_value(value.strip())
+    return out
+
+
+class ResultsDir(click.Path):
+    """A campaign's results folder: an existing directory holding the files a command reads.
+
+    Checked here so that a wrong folder is a usage error that names the argument,
+    before any work starts."""
+
+    def __init__(self, *needs: str):
+        super().__init__(exists=True, file_okay=False, path_type=Path)
+        self.needs = needs
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        path = super().convert(value, param, ctx)
+        missing = [n for n in self.needs if not (Path(path) / n).is_file()]
+        if missing:
+            self.fail(f"{path} has no {' and '.join(missing)}: is it a campaign's results folder?", param, ctx)
+        return path

@@ -1,0 +1,24 @@
+"""`windquad reproduce [RESULTS_DIR]`: the paper's claims and figures from the campaigns' results."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command()
+@click.argument("results_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=Path("results"))
+def reproduce(results_dir: Path) -> None:
+    """Write the paper's claims table and figures again.
+
+    RESULTS_DIR (default: results) holds the results of the paper_* and
+    robustness_* campaigns (`make run-campaign` runs them); writes
+    RESULTS_DIR/reproduction.md and .html and prints each claim's verdict."""
+    from ..study.reproduction import headline, write_reproduction
+
+    md, html, items = write_reproduction(results_dir)
+    click.echo(headline(items))
+    for c in items:
+        click.echo(f"  {c.number}. [{c.verdict}] {c.claim}")
+    click.echo(f"reproduction: {md} and {html}")

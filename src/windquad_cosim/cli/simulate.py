@@ -1,0 +1,85 @@
+"""`windquad simulate EXPERIMENT`: one run of an experiment and a short summary."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .exitcodes import ExitCode
+from .format import number
+from .options import parse_sets
+
+SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as TOML: 1.5, true, \"x\"), "
+            "or swap an FMU with COMP.fmu=PATH or COMP.fmu=@fmus/MODEL; repeatable.")
+
+
+@click.command()
+@click.argument("experiment", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--stop-time", type=float, help="Simulated time [s] (default: the experiment's).")
+@click.option("--step", type=float, help="Base communication step [s] (default: the experiment's).")
+@click.option("--algorithm", type=click.Choice(["jacobi", "gauss-seidel"]),
+              help="Jacobi: every FMU steps on the outputs at t; Gauss-Seidel: one after another, each seeing "
+                   "the outputs the FMUs before it produced (default: the experiment's).")
+@click.option("--extrapolation", type=click.Choice(["zoh", "linear"]),
+              help="Inputs over a step: the latest output held (zoh) or extrapolated through the last two "
+                   "(linear) (default: the experiment's).")
+@click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets, help=SET_HELP)
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the recorded series to this Parquet file.")
+def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
+             extrapolation: str | None, sets: dict[str, Any], out: Path | None) -> None:
+    """Run one simulation of EXPERIMENT and print a summary.
+
+    EXPERIMENT is an experiment TOML file (experiments/*.toml). Exits 1 if the run
+    did not complete (diverged, an FMU error, ...)."""
+    from ..campaign.metrics import compute_metrics
+    from ..campaign.results_io import write_parquet_atomic
+    from ..master.system import load_system
+
+    overrides = dict(sets)
+    for key, value in (("master.stop_time", stop_time), ("master.step", step), ("master.algorithm", algorithm),
+                       ("master.extrapolation", extrapolation)):
+        if value is not None:
+            overrides[key] = value
+    spec = load_system(experiment, overrides)
+    t0 = time.perf_counter()
+    table, reason, message = _run(spec)
+    wall = time.perf_counter() - t0
+    if out:
+        write_parquet_atomic(table, out)
+    m = compute_metrics(table.to_pandas())
+    said = message if message.startswith(reason.value) else f"{reason.value}{' - ' + message if message else ''}"
+    click.echo(f"{spec.name}: {said}")
+    click.echo(f"  simulated {table['time'][-1].as_py() if table.num_rows else 0:g} s in {wall:.3f} s wall "
+               f"({spec.master.algorithm}, step {spec.master.step:g} s)")
+    if not math.isnan(m["final_pos_error"]):
+        click.echo(f"  tracking error: final {number(m['final_pos_error'])} m, RMS {number(m['rms_pos_error'])} m, "
+                   f"max {number(m['max_pos_error'])} m")
+    if out:
+        click.echo(f"  series: {out} ({table.num_rows} rows x {table.num_columns} columns)")
+    if not reason.ok:
+        raise click.exceptions.Exit(ExitCode.FAILED)
+
+
+def _run(spec):
+    """The recorded table and why the run ended; long runs get a progress bar."""
+    from ..master.execution import Simulation
+
+    with Simulation(spec) as sim:
+        bar = None
+        if (sim.total_steps or 0) >= 200_000:
+            from tqdm import tqdm
+            bar = tqdm(total=sim.total_steps, unit="step", unit_scale=True, desc=spec.name)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(done - bar.n)
+        try:
+            table = sim.run(progress=progress if bar else None)
+        finally:
+            if bar is not None:
+                bar.close()
+        return table, sim.exit_reason, sim.exit_message
