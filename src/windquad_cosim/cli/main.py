@@ -3,6 +3,9 @@ command is registered. The commands live one per module next to this one."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import click
 
 from ..errors import WindquadError
@@ -13,6 +16,8 @@ from .interface import check_interface_cmd
 from .report import report
 from .reproduce import reproduce
 from .simulate import simulate
+
+PROJECT_ENV = "WINDQUAD_PROJECT"  # windquad_cosim.paths reads it
 
 
 class WindquadGroup(click.Group):
@@ -28,7 +33,10 @@ class WindquadGroup(click.Group):
 
 @click.group(cls=WindquadGroup, context_settings=dict(help_option_names=["-h", "--help"], show_default=True))
 @click.version_option(package_name="windquad-cosim")
-def main() -> None:
+@click.option("--project", type=click.Path(exists=True, file_okay=False, path_type=Path), envvar=PROJECT_ENV,
+              show_envvar=True, help="The project folder: where fmus/, build/fmus/ and experiments/ are "
+                                     "(default: the repository the package runs from).")
+def main(project: Path | None) -> None:
     """Co-simulate a quadrotor under wind with separate FMUs and run parameter campaigns.
 
     \b
@@ -54,6 +62,9 @@ def main() -> None:
            or a folder that is not a campaign's results
       130  interrupted (Ctrl-C); run-campaign keeps the finished runs
     """
+    if project is not None:
+        # set before any command runs: the layers below read it when they look for files
+        os.environ[PROJECT_ENV] = str(project.resolve())
 
 
 # The one registration point: every command of `windquad`.
