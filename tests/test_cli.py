@@ -50,6 +50,7 @@ def test_bad_input_gets_a_clear_error_and_no_traceback():
     assert bad_set.returncode == 2 and "is not comp.param=value" in bad_set.stderr
     typo = windquad("simulate", STRAIGHT, "--set", "controller.K_px=2")
     assert typo.returncode == 1 and "did you mean 'K_p_x'?" in typo.stderr
+    assert re.fullmatch(r"Error: \S*straight_line\.toml: component 'controller' .*\n", typo.stderr)  # one line
     assert "Traceback" not in bad_set.stderr + typo.stderr
 
 
