@@ -59,3 +59,40 @@ def test_check_interface_exit_status(tmp_path):
     assert ok.returncode == 0 and "compatible with the controller role" in ok.stdout
     wrong = windquad("check-interface", REPO_ROOT / "build" / "fmus" / "fmi2" / "plant.fmu", "--role", "controller")
     assert wrong.returncode == 1 and "missing required output 'psi_d' [rad]" in wrong.stdout
+
+
+SINUSOID = REPO_ROOT / "experiments" / "paper_sinusoid.toml"
+
+
+def test_simulate_refuses_to_drop_a_design_and_runs_the_point_asked_for(tmp_path):
+    dropped = windquad("simulate", SINUSOID, "--stop-time", 2)
+    assert dropped.returncode == 2 and "has a [design] of" in dropped.stderr and "--point N" in dropped.stderr
+    listing = windquad("run-campaign", SINUSOID, "--dry-run")
+    assert listing.returncode == 0
+    out = tmp_path / "p1.parquet"
+    one = windquad("simulate", SINUSOID, "--point", 1, "--stop-time", 2, "--out", out)
+    assert one.returncode == 0, one.stderr
+    from windquad_cosim.campaign.experiment import load_experiment
+    point = load_experiment(SINUSOID, {"master.stop_time": 2.0}).runs[1]
+    df = pd.read_parquet(out)
+    for key, value in point.values.items():  # the design's values were honoured, not dropped
+        comp, var = key.split(".")
+        if comp == "wind" and var in ("a_x", "a_y") and value:
+            assert df["wind.wind_x" if var == "a_x" else "wind.wind_y"].std() > 0
+    beyond = windquad("simulate", SINUSOID, "--point", 999)
+    assert beyond.returncode == 2 and "design points (0 to" in beyond.stderr
+
+
+@pytest.mark.parametrize("args, expected", [
+    (("--run-timeout", "0"), "expected a positive, finite number"),
+    (("--run-timeout", "-5"), "expected a positive, finite number"),
+    (("--run-timeout", "nan"), "expected a positive, finite number"),
+    (("--run-memory", "lots"), "is not a size"),
+    (("--run-memory", "10"), "expected at least 1M"),
+    (("--workers", "0"), "0 is not in the range x>=1"),
+    (("--scheduler", "tcp://127.0.0.1:8786"), "only used with --executor dask"),
+])
+def test_campaign_bounds_are_checked_before_anything_runs(tmp_path, args, expected):
+    run = windquad("run-campaign", SINUSOID, *args, "--out-dir", tmp_path)
+    assert run.returncode == 2 and expected in run.stderr, run.stderr
+    assert not list(tmp_path.iterdir())

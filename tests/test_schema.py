@@ -19,7 +19,7 @@ from windquad_cosim.campaign.experiment import EXPERIMENT, load_experiment
 from windquad_cosim.campaign.metrics import MetricSettings
 from windquad_cosim.errors import WindquadError
 from windquad_cosim.master.execution import Simulation
-from windquad_cosim.master.schema import MASTER, SYSTEM
+from windquad_cosim.master.schema import MASTER
 from windquad_cosim.master.system import MasterSettings, load_system
 from windquad_cosim.paths import REPO_ROOT
 

@@ -313,15 +313,17 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
             if replicates > 1:
                 values[seed_param] = base_seed * 1000 + rep + 1
             run_data = _apply(data, values)
-            where = f"{path} run {next(counter)} ({', '.join(f'{k}={v!r}' for k, v in values.items()) or 'base'})"
+            index = next(counter)
+            # the file alone names an experiment without a design: it is its one run
+            where = f"run {index} ({', '.join(f'{k}={v!r}' for k, v in values.items())})" if values else ""
             try:
-                spec = parse_system(run_data, where)
+                spec = parse_system(run_data, f"{path} {where}".rstrip())
             except SystemDescriptionError as exc:
-                problems.extend(f"{where}: {p}" for p in exc.problems)
+                problems.extend(f"{where}: {p}" if where else p for p in exc.problems)
                 continue
             run_problems, fmus = check_system(spec)
             if run_problems:
-                problems.extend(f"{where}: {p}" for p in run_problems)
+                problems.extend(f"{where}: {p}" if where else p for p in run_problems)
                 continue
             shas = {n: f.sha256 for n, f in fmus.items()}
             rid = run_id_of(spec, shas)

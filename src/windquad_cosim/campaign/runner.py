@@ -212,13 +212,14 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
     from their stored series (the simulation itself is not repeated)."""
     import pandas as pd
 
-    from .worker import run_metrics
+    from .worker import MEASURED, run_metrics
 
     wanted = asdict(exp.metric_settings)
     for run in exp.runs:
         entry = journal.get(run.run_id)
         series = directory / "timeseries" / f"{run.run_id}.parquet"
-        if entry is None or entry.get("metric_settings") == wanted or not series.exists():
+        if (entry is None or entry.get("metric_settings") == wanted or not series.exists()
+                or entry.get("status") not in MEASURED):
             continue
         entry.update(run_metrics(run.spec, pd.read_parquet(series), wanted))
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json")

@@ -48,6 +48,10 @@ def _value(spec, component: str, name: str, default: float) -> float:
     return float(var.start) if var is not None and var.start is not None else default
 
 
+# Runs whose series are whole: the others get NaN metrics (their series is still written).
+MEASURED = (ExitReason.COMPLETED.value, ExitReason.TERMINATED.value)
+
+
 def run_metrics(spec, series, metric_settings: dict) -> dict:
     """The metrics of a run's series under the experiment's [metrics]; what they
     leave open (t_change, tau_max) comes from the run's parameters."""
@@ -101,7 +105,8 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         sim.close()
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
-        out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+        if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
+            out.update(run_metrics(spec, table.to_pandas(), task.metrics))
         table = table.add_column(0, "run_id", pa.array([task.run_id] * table.num_rows, pa.string()))
         write_parquet_atomic(table.replace_schema_metadata(None), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2

@@ -9,7 +9,7 @@ import click
 
 from .exitcodes import ExitCode
 from .format import table
-from .options import parse_sets
+from .options import ByteSize, PositiveSeconds, parse_sets
 
 SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_west_error", "rms_heading_error", "max_heading_rate")
 
@@ -24,7 +24,11 @@ SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_west_error", "rms_h
               help="Run on local worker processes or on a Dask cluster.")
 @click.option("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786 "
               "(default: a LocalCluster).")
-@click.option("--run-timeout", type=float, help="Seconds a run may take before its worker is killed (default: none).")
+@click.option("--run-timeout", type=PositiveSeconds(),
+              help="Seconds a run may take before its worker is killed: the run is `timeout` (default: none).")
+@click.option("--run-memory", type=ByteSize(),
+              help="Address space a worker process may use, e.g. 2G (RLIMIT_AS): a run beyond it is "
+                   "`out_of_memory` (default: none).")
 @click.option("--out-dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               help="Folder of the campaigns' results; this campaign's go to OUT_DIR/<campaign name>/.")
 @click.option("--dry-run", is_flag=True, help="Print the table of runs and exit.")
@@ -32,7 +36,8 @@ SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_west_error", "rms_h
 @click.option("--retry-failed", is_flag=True, help="Run again the runs that did not complete.")
 @click.option("--no-report", is_flag=True, help="Do not write the report at the end.")
 def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None, executor: str,
-                     scheduler: str | None, run_timeout: float | None, out_dir: Path, dry_run: bool, fresh: bool,
+                     scheduler: str | None, run_timeout: float | None, run_memory: int | None, out_dir: Path,
+                     dry_run: bool, fresh: bool,
                      retry_failed: bool, no_report: bool) -> None:
     """Run the parameter campaign of EXPERIMENT; resumable.
 
@@ -40,10 +45,13 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
     are kept: run the same command again (also after Ctrl-C or a crash) to finish.
     Writes runs.parquet, timeseries/ and the report (see `windquad report`)."""
     import os
+    import sys
 
     from ..campaign.experiment import load_experiment
     from ..campaign.runner import CampaignOptions, run_campaign
 
+    if scheduler is not None and executor != "dask":
+        raise click.BadParameter("only used with --executor dask", param_hint="--scheduler")
     exp = load_experiment(experiment, sets)
     if dry_run:
         rows = [{"index": r.index, "run_id": r.run_id, **r.values} for r in exp.runs]
@@ -51,7 +59,8 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
         click.echo(table(rows, ["index", "run_id", *exp.swept]))
         return
     options = CampaignOptions(out_dir=out_dir, workers=workers or os.cpu_count() or 1, executor=executor,
-                              scheduler=scheduler, run_timeout=run_timeout, fresh=fresh, retry_failed=retry_failed)
+                              scheduler=scheduler, run_timeout=run_timeout, run_memory=run_memory, fresh=fresh,
+                              retry_failed=retry_failed, progress=sys.stderr.isatty())
     try:
         result = run_campaign(exp, options)
     except KeyboardInterrupt:
@@ -73,7 +82,8 @@ def _summary(exp, result, no_report: bool) -> None:
     click.echo(table(runs.sort_values("index").to_dict("records"), [c for c in cols if c in runs.columns], limit=25))
     failed = runs[runs.status != "completed"]
     for _, r in failed.head(10).iterrows():
-        click.echo(f"  {r.run_id} {r.status}: {r.message}")
+        said = r.message if str(r.message).startswith(str(r.status)) else f"{r.status}: {r.message}"
+        click.echo(f"  {r.run_id} {said}")
     if not no_report:
         from ..study.report import write_report
 

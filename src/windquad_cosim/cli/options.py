@@ -45,3 +45,40 @@ class ResultsDir(click.Path):
         if missing:
             self.fail(f"{path} has no {' and '.join(missing)}: is it a campaign's results folder?", param, ctx)
         return path
+
+
+class ByteSize(click.ParamType):
+    """A memory size: 512M, 2G, 1.5GiB or a number of bytes."""
+
+    name = "SIZE"
+    UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> int:
+        if isinstance(value, int):
+            return value
+        text = str(value).strip().upper().removesuffix("IB").removesuffix("B")
+        unit = text[-1:] if text[-1:] in self.UNITS and text[-1:] else ""
+        try:
+            size = float(text[: len(text) - len(unit)]) * self.UNITS[unit]
+        except ValueError:
+            self.fail(f"{value!r} is not a size such as 512M, 2G or a number of bytes", param, ctx)
+        if not (size >= 1 << 20 and size < float(1 << 62)):
+            self.fail(f"{value!r}: expected at least 1M", param, ctx)
+        return int(size)
+
+
+class PositiveSeconds(click.ParamType):
+    """A time limit: a positive, finite number of seconds."""
+
+    name = "SECONDS"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> float:
+        import math
+        try:
+            seconds = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number of seconds", param, ctx)
+        if not (math.isfinite(seconds) and seconds > 0):
+            self.fail(f"{value!r}: expected a positive, finite number of seconds (leave it out for no limit)",
+                      param, ctx)
+        return seconds

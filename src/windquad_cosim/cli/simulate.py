@@ -28,30 +28,33 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
               help="Inputs over a step: the latest output held (zoh) or extrapolated through the last two "
                    "(linear) (default: the experiment's).")
 @click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets, help=SET_HELP)
+@click.option("--point", type=click.IntRange(min=0), default=None,
+              help="Run this design point of an experiment with a [design] (its index in "
+                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the recorded series to this Parquet file.")
 def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
-             extrapolation: str | None, sets: dict[str, Any], out: Path | None) -> None:
+             extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None) -> None:
     """Run one simulation of EXPERIMENT and print a summary.
 
-    EXPERIMENT is an experiment TOML file (experiments/*.toml). Exits 1 if the run
-    did not complete (diverged, an FMU error, ...)."""
+    EXPERIMENT is an experiment TOML file (experiments/*.toml); one with a [design]
+    runs the design point given by --point. Exits 1 if the run did not complete
+    (diverged, an FMU error, ...)."""
     from ..campaign.metrics import compute_metrics
     from ..campaign.results_io import write_parquet_atomic
-    from ..master.system import load_system
 
     overrides = dict(sets)
     for key, value in (("master.stop_time", stop_time), ("master.step", step), ("master.algorithm", algorithm),
                        ("master.extrapolation", extrapolation)):
         if value is not None:
             overrides[key] = value
-    spec = load_system(experiment, overrides)
+    spec = _design_point(experiment, overrides, point)
     t0 = time.perf_counter()
     table, reason, message = _run(spec)
     wall = time.perf_counter() - t0
     if out:
         write_parquet_atomic(table, out)
-    m = compute_metrics(table.to_pandas())
+    m = compute_metrics(table.to_pandas()) if reason.ok else {"final_pos_error": math.nan}
     said = message if message.startswith(reason.value) else f"{reason.value}{' - ' + message if message else ''}"
     click.echo(f"{spec.name}: {said}")
     click.echo(f"  simulated {table['time'][-1].as_py() if table.num_rows else 0:g} s in {wall:.3f} s wall "
@@ -63,6 +66,28 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         click.echo(f"  series: {out} ({table.num_rows} rows x {table.num_columns} columns)")
     if not reason.ok:
         raise click.exceptions.Exit(ExitCode.FAILED)
+
+
+def _design_point(experiment: Path, overrides: dict[str, Any], point: int | None):
+    """The system of the run to simulate: the experiment itself, or one point of its design."""
+    from ..campaign.experiment import load_experiment
+
+    exp = load_experiment(experiment, overrides)
+    if "design" not in exp.data:
+        if point not in (None, 0):
+            raise click.BadParameter(f"{experiment} has no [design]: there is no point {point}",
+                                     param_hint="--point")
+        return exp.runs[0].spec
+    if point is None:
+        if len(exp.runs) == 1:
+            return exp.runs[0].spec
+        raise click.UsageError(f"{experiment} has a [design] of {len(exp.runs)} runs: choose one with --point N "
+                               f"(0 to {len(exp.runs) - 1}; `windquad run-campaign {experiment} --dry-run` lists "
+                               "them), or run them all with run-campaign")
+    if point >= len(exp.runs):
+        raise click.BadParameter(f"{experiment} has {len(exp.runs)} design points (0 to {len(exp.runs) - 1})",
+                                 param_hint="--point")
+    return exp.runs[point].spec
 
 
 def _run(spec):
