@@ -53,6 +53,10 @@ class StudyError(WindquadError):
     """A study or report input that is missing or malformed (results folder, campaign, column)."""
 
 
+class ProjectNotFoundError(WindquadError):
+    """No windquad project folder (FMU sources, experiments) could be located; the message says how to name one."""
+
+
 class ExitReason(enum.Enum):
     """Why a run ended; the value is what runs.parquet stores in `status`."""
 
