@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from windquad_cosim.fmubuild.build import build_fmu
-from windquad_cosim.paths import MODELS_DIR, fmu_build_dir
+from windquad_cosim.paths import fmu_build_dir, models_dir
 
 VERSIONS = ("2.0", "3.0")
 MODELS = ("plant", "wind", "reference", "controller", "controller_pid", "controller_nominal", "controller_dob")
@@ -27,7 +27,7 @@ class BuiltFmus:
 
 @pytest.fixture(scope="session")
 def built_fmus() -> BuiltFmus:
-    return BuiltFmus(MODELS_DIR, fmu_build_dir())
+    return BuiltFmus(models_dir(), fmu_build_dir())
 
 
 @pytest.fixture(params=VERSIONS, ids=lambda v: f"fmi{v[0]}")
@@ -37,11 +37,11 @@ def fmi_version(request) -> str:
 
 # -- tiny test FMUs for the master (tests/fmus, used by tests/test_master.py) --
 
-from windquad_cosim.paths import REPO_ROOT  # noqa: E402
+from windquad_cosim.paths import project_root  # noqa: E402
 
 TEST_MODELS = ("clock", "gain", "integrator", "delay")
 TEST_MODELS_DIR = Path(__file__).resolve().parent / "fmus"
-TEST_FMU_DIR = REPO_ROOT / "build" / "test-fmus"
+TEST_FMU_DIR = project_root() / "build" / "test-fmus"
 
 
 @pytest.fixture(scope="session")

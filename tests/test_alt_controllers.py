@@ -19,8 +19,9 @@ from fmu_driver import FmuDriver
 from windquad_cosim.master.execution import Simulation
 from windquad_cosim.master.interfaces import check_interface
 from windquad_cosim.master.system import load_system
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 
+REPO_ROOT = project_root()
 ALT = ("controller_pid", "controller_nominal", "controller_dob")
 IDENTIFIERS = {m: "windquad_" + m for m in ALT}
 HEADING_OUTPUTS = ("v_q", "tau_psi", "psi_d", "e_r", "s_x", "s_y")

@@ -21,8 +21,9 @@ from windquad_cosim.campaign.worker import execute_run
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.master.component import InstancePool
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 
+REPO_ROOT = project_root()
 EXPERIMENTS = REPO_ROOT / "experiments"
 TIMING = ["wall_time_s", "setup_s", "init_s", "step_s", "write_s", "reused"]  # differ between executors
 
@@ -30,9 +31,9 @@ TIMING = ["wall_time_s", "setup_s", "init_s", "step_s", "write_s", "reused"]  # 
 @pytest.fixture(scope="module", autouse=True)
 def project_fmus():
     from windquad_cosim.fmubuild.build import build_all
-    from windquad_cosim.paths import MODELS_DIR, fmu_build_dir
+    from windquad_cosim.paths import fmu_build_dir, models_dir
 
-    build_all(sorted(p for p in MODELS_DIR.iterdir() if (p / "model.toml").exists()), fmu_build_dir())
+    build_all(sorted(p for p in models_dir().iterdir() if (p / "model.toml").exists()), fmu_build_dir())
 
 
 def experiment(tmp_path: Path, body: str, name: str = "exp.toml") -> Path:
@@ -324,8 +325,8 @@ def test_a_campaign_swapping_fmus_keeps_one_schema(tmp_path):
     body = ('[campaign]\nname = "swap"\n[master]\nstop_time = 2.0\n[design]\nmethod = "grid"\n[design.values]\n'
             '"controller.fmu" = ["@fmus/controller_nominal", "@fmus/controller"]\n')
     from windquad_cosim.fmubuild.build import build_fmu
-    from windquad_cosim.paths import MODELS_DIR, fmu_build_dir
-    build_fmu(MODELS_DIR / "controller_nominal", "2.0", fmu_build_dir())
+    from windquad_cosim.paths import fmu_build_dir, models_dir
+    build_fmu(models_dir() / "controller_nominal", "2.0", fmu_build_dir())
     result = run_campaign(load_experiment(experiment(tmp_path, body)),
                           CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False))
     series = pd.read_parquet(result.directory / "timeseries")

@@ -10,8 +10,9 @@ import pandas as pd
 import pytest
 
 from windquad_cosim.campaign.metrics import compute_metrics
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 
+REPO_ROOT = project_root()
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 
 

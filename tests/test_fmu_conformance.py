@@ -16,7 +16,7 @@ from fmpy.validation import validate_fmu
 from conftest import MODELS, VERSIONS
 from fmu_driver import FmuDriver
 from windquad_cosim.fmubuild.declaration import load_declaration
-from windquad_cosim.paths import MODELS_DIR
+from windquad_cosim.paths import models_dir
 
 ALL = [(m, v) for m in MODELS for v in VERSIONS]
 IDS = [f"{m}-fmi{v[0]}" for m, v in ALL]
@@ -127,7 +127,7 @@ def first_parameter_with(decl, bound: str):
 
 @pytest.mark.parametrize("model,version", ALL, ids=IDS)
 def test_parameter_outside_its_range_is_refused_with_its_name_and_value(built_fmus, model, version):
-    decl = load_declaration(MODELS_DIR / model)
+    decl = load_declaration(models_dir() / model)
     v = first_parameter_with(decl, "min")
     assert v is not None, f"{model} declares no parameter with a minimum"
     bad = v.min - 1 if v.type == "Integer" else v.min - 1.5
@@ -141,7 +141,7 @@ def test_parameter_outside_its_range_is_refused_with_its_name_and_value(built_fm
 
 @pytest.mark.parametrize("model,version", ALL, ids=IDS)
 def test_parameter_may_not_be_set_in_step_mode(built_fmus, model, version):
-    decl = load_declaration(MODELS_DIR / model)
+    decl = load_declaration(models_dir() / model)
     param = next(v for v in decl.variables if v.causality == "parameter" and v.type == "Real")
     with FmuDriver(built_fmus[(model, version)]) as d:
         d.initialize()
@@ -213,7 +213,7 @@ def test_instantiation_tokens_are_unique_and_shared_by_both_versions(built_fmus)
 def test_both_descriptions_declare_the_same_variables(built_fmus, model):
     """Generated from one declaration; this proves the two XML files agree
     with it and with each other (2.0 leaves out the optional time variable)."""
-    decl = load_declaration(MODELS_DIR / model)
+    decl = load_declaration(models_dir() / model)
     type3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 
     def table(version):

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import grimp
 
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 
+REPO_ROOT = project_root()
 BIN = Path(sys.executable).parent
 
 

@@ -24,8 +24,9 @@ from windquad_cosim.errors import ExitReason, FmuError, SystemDescriptionError
 from windquad_cosim.master import execution
 from windquad_cosim.master.execution import Simulation, simulate
 from windquad_cosim.master.system import load_system, merge, parse_system, read_toml
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 
+REPO_ROOT = project_root()
 H = 0.25
 EXACT = dict(rel=0.0, abs=1e-15)
 

@@ -37,10 +37,11 @@ from click.testing import CliRunner
 from windquad_cosim.errors import MonolithicError
 from windquad_cosim.master.execution import Simulation
 from windquad_cosim.master.system import load_system
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 from windquad_cosim.study.accuracy import fit_order, observed_orders, step_errors
 from windquad_cosim.study.monolithic import default_parameters, recording_times, reference_for_spec, simulate_reference
 
+REPO_ROOT = project_root()
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 SINUSOID = {"reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0, "controller.sliding": True,
             "controller.phi": 0.2}

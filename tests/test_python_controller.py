@@ -23,14 +23,15 @@ from windquad_cosim.campaign.worker import execute_run
 from windquad_cosim.errors import BuildError, SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_all, build_fmu
 from windquad_cosim.fmubuild.build import main as build_main
-from windquad_cosim.fmubuild.python_fmus import PYTHON_FMUS_DIR, build_python_fmu
+from windquad_cosim.fmubuild.python_fmus import build_python_fmu, python_fmus_dir
 from windquad_cosim.master.component import InstancePool
 from windquad_cosim.master.execution import Simulation
 from windquad_cosim.master.interfaces import check_interface, contract
 from windquad_cosim.master.system import load_system
-from windquad_cosim.paths import MODELS_DIR, REPO_ROOT, built_fmu, fmu_build_dir
+from windquad_cosim.paths import built_fmu, fmu_build_dir, models_dir, project_root
 
-TEMPLATE = PYTHON_FMUS_DIR / "controller_py.py"
+REPO_ROOT = project_root()
+TEMPLATE = python_fmus_dir() / "controller_py.py"
 STRAIGHT_LINE = REPO_ROOT / "experiments" / "straight_line.toml"
 COMPARISON = REPO_ROOT / "experiments" / "controller_comparison.toml"
 CONTROLLERS = ("controller", "controller_nominal", "controller_pid", "controller_dob", "controller_py")
@@ -41,13 +42,13 @@ TIMING = ["wall_time_s", "setup_s", "init_s", "step_s", "write_s", "reused"]  # 
 def controllers() -> list[str]:
     """Build the standard FMUs and controller_py; the other controllers only
     if their sources are there and compile. Returns the controllers available."""
-    build_all([MODELS_DIR / m for m in ("plant", "wind", "reference", "controller")], fmu_build_dir())
+    build_all([models_dir() / m for m in ("plant", "wind", "reference", "controller")], fmu_build_dir())
     build_python_fmu(TEMPLATE, fmu_build_dir())
     available = []
     for name in CONTROLLERS:
-        if name not in ("controller", "controller_py") and (MODELS_DIR / name / "model.toml").exists():
+        if name not in ("controller", "controller_py") and (models_dir() / name / "model.toml").exists():
             try:
-                build_fmu(MODELS_DIR / name, "2.0", fmu_build_dir())
+                build_fmu(models_dir() / name, "2.0", fmu_build_dir())
             except BuildError:
                 continue
         if built_fmu(name, "2.0").exists():

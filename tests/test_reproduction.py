@@ -9,8 +9,10 @@ import pytest
 
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 from windquad_cosim.study.reproduction import CAMPAIGNS, NOT, PARTLY, REPRODUCED, write_reproduction
+
+REPO_ROOT = project_root()
 
 
 @pytest.fixture(scope="module")

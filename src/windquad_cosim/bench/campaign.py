@@ -16,14 +16,14 @@ import pandas as pd
 
 from ..campaign.experiment import load_experiment
 from ..campaign.runner import CampaignOptions, run_campaign
-from ..paths import REPO_ROOT
+from ..paths import project_root
 
 BEGIN, END = "<!-- bench:campaign -->", "<!-- /bench:campaign -->"
-SCENARIO = REPO_ROOT / "experiments" / "paper_sinusoid.toml"
+SCENARIO = "experiments/paper_sinusoid.toml"  # in the project; made absolute when used
 
 
 def experiment_text(runs: int) -> str:
-    return f"""extends = "{SCENARIO}"
+    return f"""extends = "{project_root() / SCENARIO}"
 [campaign]
 name = "bench_campaign"
 [components.wind.parameters]

@@ -71,10 +71,10 @@ from pathlib import Path
 from ..master.component import REAL_TYPES, unpack
 from ..master.execution import Simulation
 from ..master.system import SystemSpec, load_system
-from ..paths import REPO_ROOT
+from ..paths import project_root
 
-DEFAULT_SYSTEM = REPO_ROOT / "experiments" / "straight_line.toml"
-DEFAULT_OUT = REPO_ROOT / "BENCHMARKS.md"
+DEFAULT_SYSTEM = "experiments/straight_line.toml"  # in the project; made absolute when used
+DEFAULT_OUT = "BENCHMARKS.md"
 STATE = ("plant.x", "plant.y", "plant.psi", "plant.r")
 BEGIN, END = "<!-- bench:master -->", "<!-- /bench:master -->"
 # Master and naive fmpy loop make the same floating-point operations in the
@@ -98,10 +98,11 @@ class Timing:
         return 1e6 * self.seconds / self.steps
 
 
-def make_spec(system: Path | str = DEFAULT_SYSTEM, stop_time: float = 60.0, step: float = 1e-3,
+def make_spec(system: Path | str | None = None, stop_time: float = 60.0, step: float = 1e-3,
               algorithm: str = "gauss-seidel") -> SystemSpec:
     """The scenario with the master's step, stop time and algorithm, and the
     controller sampling every step (h_c = step). FMI 2.0 build."""
+    system = project_root() / DEFAULT_SYSTEM if system is None else system
     spec = load_system(system, {"master.stop_time": float(stop_time), "master.step": float(step),
                                 "master.algorithm": algorithm, "controller.h_c": float(step)})
     for name, comp in spec.components.items():
@@ -404,7 +405,7 @@ def checks(results: dict[str, Timing]) -> list[Check]:
 
 
 # -- the whole benchmark ------------------------------------------------------------
-def measure(system: Path | str = DEFAULT_SYSTEM, stop_time: float = 60.0, step: float = 1e-3, repeat: int = 3,
+def measure(system: Path | str | None = None, stop_time: float = 60.0, step: float = 1e-3, repeat: int = 3,
             libcosim: bool = True, warmup: bool = True,
             progress=None) -> tuple[dict[str, list[Timing]], dict[str, Timing]]:
     """Every loop `repeat` times, interleaved (after one short untimed pass
@@ -489,7 +490,7 @@ def revision() -> str:
     import subprocess
 
     def git(*a: str) -> str:
-        return subprocess.run(["git", "-C", str(REPO_ROOT), *a], capture_output=True, text=True,
+        return subprocess.run(["git", "-C", str(project_root()), *a], capture_output=True, text=True,
                               check=True).stdout.strip()
     try:
         head = git("rev-parse", "--short", "HEAD")
@@ -642,11 +643,12 @@ def micro_profile(spec: SystemSpec, number: int = 20000) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     p = argparse.ArgumentParser(prog="python -m windquad_cosim.bench.master", description=__doc__.split("\n\n")[0])
-    p.add_argument("--system", default=str(DEFAULT_SYSTEM), help="experiment file (default: straight_line.toml)")
+    p.add_argument("--system", default=str(project_root() / DEFAULT_SYSTEM),
+                   help="experiment file (default: straight_line.toml)")
     p.add_argument("--stop-time", type=float, default=60.0, help="simulated seconds (default 60)")
     p.add_argument("--step", type=float, default=1e-3, help="communication step and controller h_c (default 0.001)")
     p.add_argument("--repeat", type=int, default=3, help="repeats per loop, best is reported (default 3)")
-    p.add_argument("--out", default=str(DEFAULT_OUT),
+    p.add_argument("--out", default=str(project_root() / DEFAULT_OUT),
                    help="markdown file whose bench:master section is (re)written; '-' for none")
     p.add_argument("--no-libcosim", action="store_true", help="skip libcosim")
     p.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput benchmark")

@@ -27,8 +27,8 @@ from typing import Callable, Iterable
 import pyarrow as pa
 
 from .. import __version__
-from ..errors import ExitReason
-from ..paths import REPO_ROOT
+from ..errors import ExitReason, ProjectNotFoundError
+from ..paths import project_root
 from .experiment import Experiment, Run
 from .metrics import METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
@@ -93,8 +93,8 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
 def _display_path(path: Path) -> str:
     """An FMU path as runs.parquet records it: relative to the repository when inside it."""
     try:
-        return str(Path(path).resolve().relative_to(REPO_ROOT))
-    except ValueError:
+        return str(Path(path).resolve().relative_to(project_root()))
+    except (ValueError, ProjectNotFoundError):
         return str(path)
 
 
@@ -110,9 +110,9 @@ def write_runs_table(exp: Experiment, directory: Path, journal: dict[str, dict])
 
 def _git_revision() -> str | None:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=project_root(), capture_output=True, text=True,
                               timeout=5).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
+    except (OSError, subprocess.SubprocessError, ProjectNotFoundError):
         return None
 
 

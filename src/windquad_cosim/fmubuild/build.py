@@ -15,7 +15,7 @@ from pathlib import Path
 import fmpy
 
 from ..errors import BuildError
-from ..paths import FRAMEWORK_DIR
+from ..paths import framework_dir
 from . import ccode, description
 from .declaration import load_declaration
 
@@ -26,8 +26,8 @@ FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"  # the standard's headers, a
 
 def _inputs(model_dir: Path) -> list[Path]:
     here = Path(__file__).parent
-    shared = FRAMEWORK_DIR.parent / "shared"
-    return [*model_dir.iterdir(), *FRAMEWORK_DIR.iterdir(), *(shared.iterdir() if shared.is_dir() else ()),
+    shared = framework_dir().parent / "shared"
+    return [*model_dir.iterdir(), *framework_dir().iterdir(), *(shared.iterdir() if shared.is_dir() else ()),
             *here.glob("*.py")]
 
 
@@ -42,7 +42,7 @@ def _stage_sources(model_dir: Path, version: str, sources_dir: Path) -> list[str
     decl = load_declaration(model_dir)
     sources_dir.mkdir(parents=True)
     for name in ["cosim.h", *FRAMEWORK_SOURCES[version]]:
-        shutil.copy2(FRAMEWORK_DIR / name, sources_dir / name)
+        shutil.copy2(framework_dir() / name, sources_dir / name)
     model_c = sorted(p.name for p in model_dir.glob("*.c"))
     for path in [*model_dir.glob("*.[ch]"), *decl.shared_sources()]:
         shutil.copy2(path, sources_dir / path.name)
@@ -104,7 +104,7 @@ def build_all(model_dirs: list[Path], out_dir: Path, force: bool = False) -> lis
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    from ..paths import MODELS_DIR, fmu_build_dir
+    from ..paths import fmu_build_dir, models_dir
 
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("models", nargs="*", help="model directories and pythonfmu scripts (default: every "
@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     scripts = [Path(m) for m in args.models if m.endswith(".py")]
     dirs = [Path(m) for m in args.models if not m.endswith(".py")]
     if not args.models:
-        dirs = sorted(p for p in MODELS_DIR.iterdir() if (p / "model.toml").exists())
+        dirs = sorted(p for p in models_dir().iterdir() if (p / "model.toml").exists())
         scripts = python_sources()
     try:
         for path in build_all(dirs, args.out, args.force):

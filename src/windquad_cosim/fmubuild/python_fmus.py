@@ -15,13 +15,17 @@ import sys
 from pathlib import Path
 
 from ..errors import BuildError
-from ..paths import FMU_SOURCES
-
-PYTHON_FMUS_DIR = FMU_SOURCES / "python"
+from ..paths import fmu_sources
 
 
-def python_sources(directory: Path = PYTHON_FMUS_DIR) -> list[Path]:
+def python_fmus_dir() -> Path:
+    """fmus/python/: the pythonfmu scripts."""
+    return fmu_sources() / "python"
+
+
+def python_sources(directory: Path | None = None) -> list[Path]:
     """The Python FMU scripts of a directory (files starting with "_" are helpers, not FMUs)."""
+    directory = python_fmus_dir() if directory is None else directory
     return sorted(p for p in Path(directory).glob("*.py") if not p.name.startswith("_"))
 
 

@@ -20,12 +20,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import SystemDescriptionError
-from ..paths import REPO_ROOT
+from ..paths import project_root
 from .component import REAL_TYPES, unpack
 from .system import parse_system, read_toml
 
-STANDARD_WIRING = REPO_ROOT / "experiments" / "systems" / "windquad.toml"
 ROLES = ("controller", "plant", "wind", "reference")
+
+
+def standard_wiring() -> Path:
+    """The project's experiments/systems/windquad.toml (looked up when needed, not at import)."""
+    return project_root() / "experiments" / "systems" / "windquad.toml"
 
 
 @dataclass(frozen=True)
@@ -36,8 +40,9 @@ class Requirement:
     required: bool
 
 
-def contract(role: str, wiring: Path = STANDARD_WIRING) -> list[Requirement]:
-    """What a component in `role` must (and may) offer, in wiring order."""
+def contract(role: str, wiring: Path | None = None) -> list[Requirement]:
+    """What a component in `role` must (and may) offer, in wiring order (default: the standard wiring)."""
+    wiring = standard_wiring() if wiring is None else wiring
     spec = parse_system(read_toml(wiring), str(wiring))
     if role not in spec.components:
         raise SystemDescriptionError([f"role '{role}' is not a component of {wiring} (roles: {', '.join(ROLES)})"])
@@ -53,7 +58,7 @@ def contract(role: str, wiring: Path = STANDARD_WIRING) -> list[Requirement]:
     return [Requirement(n, standard[n].causality, standard[n].unit, req) for n, req in names.items()]
 
 
-def check_interface(fmu_path: Path | str, role: str = "controller", wiring: Path = STANDARD_WIRING) -> list[str]:
+def check_interface(fmu_path: Path | str, role: str = "controller", wiring: Path | None = None) -> list[str]:
     """Every incompatibility of the FMU with the role's contract (empty: compatible)."""
     try:
         fmu = unpack(fmu_path)

@@ -58,7 +58,7 @@ from scipy.integrate import solve_ivp
 from ..errors import MonolithicError
 from ..fmubuild.declaration import load_declaration
 from ..master.checks import grid_steps
-from ..paths import MODELS_DIR
+from ..paths import models_dir
 
 COMPONENTS = ("plant", "wind", "reference", "controller")
 PI = math.pi
@@ -82,7 +82,7 @@ def default_parameters() -> dict[str, Any]:
     """Every FMU parameter with its start value from fmus/models/<comp>/model.toml."""
     out: dict[str, Any] = {}
     for comp in COMPONENTS:
-        decl = load_declaration(MODELS_DIR / comp)
+        decl = load_declaration(models_dir() / comp)
         for var in decl.of_causality("parameter"):
             out[f"{comp}.{var.name}"] = var.start
     return out
