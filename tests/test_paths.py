@@ -38,8 +38,10 @@ def make_project(folder: Path) -> Path:
 @pytest.fixture
 def clean(monkeypatch, tmp_path):
     """No project variables, cwd in an empty folder, and no editable checkout to fall back on."""
-    monkeypatch.delenv(paths.PROJECT_ENV, raising=False)
-    monkeypatch.delenv(paths.FMU_DIR_ENV, raising=False)
+    for name in (paths.PROJECT_ENV, paths.FMU_DIR_ENV):
+        # setenv first so that monkeypatch restores the variable even when use_project() sets it directly
+        monkeypatch.setenv(name, "")
+        monkeypatch.delenv(name)
     monkeypatch.setattr(paths, "_CHECKOUT", tmp_path / "not-a-checkout")
     nowhere = tmp_path / "nowhere"
     nowhere.mkdir()
@@ -68,7 +70,7 @@ def test_environment_variable_wins_over_the_current_directory(clean, monkeypatch
 
 def test_use_project_sets_the_variable_for_children(clean):
     chosen = make_project(clean / "chosen")
-    use_project(chosen)  # the fixture's monkeypatch.delenv restores the environment afterwards
+    use_project(chosen)  # the fixture restores the environment afterwards
     assert os.environ[paths.PROJECT_ENV] == str(chosen)
     assert project_root() == chosen
     child = subprocess.run([sys.executable, "-c", "from windquad_cosim.paths import project_root; "
