@@ -19,7 +19,9 @@ from windquad_cosim.cli import main as cli_main
 from windquad_cosim.cli.format import cell, number, table
 from windquad_cosim.cli.main import WindquadGroup, main
 from windquad_cosim.errors import StudyError, SystemDescriptionError
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
+
+REPO_ROOT = project_root()
 
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 COMMANDS = sorted(main.commands)

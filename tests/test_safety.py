@@ -24,8 +24,10 @@ from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
 from windquad_cosim.errors import CampaignError, SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.master.component import unpack
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
 from windquad_cosim.scratch import make_scratch, remove_orphans
+
+REPO_ROOT = project_root()
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,9 @@ from windquad_cosim.errors import WindquadError
 from windquad_cosim.master.execution import Simulation
 from windquad_cosim.master.schema import MASTER
 from windquad_cosim.master.system import MasterSettings, load_system
-from windquad_cosim.paths import REPO_ROOT
+from windquad_cosim.paths import project_root
+
+REPO_ROOT = project_root()
 
 EXPERIMENTS = REPO_ROOT / "experiments"
 

@@ -57,6 +57,10 @@ class CampaignError(WindquadError):
     """A campaign that cannot start: bad options, an unsafe name, a results folder in use."""
 
 
+class ProjectNotFoundError(WindquadError):
+    """No windquad project folder (FMU sources, experiments) could be located; the message says how to name one."""
+
+
 class ExitReason(enum.Enum):
     """Why a run ended; the value is what runs.parquet stores in `status`."""
 

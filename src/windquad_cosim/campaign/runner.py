@@ -27,8 +27,8 @@ from typing import Callable, Iterable
 import pyarrow as pa
 
 from .. import __version__
-from ..errors import CampaignError, ExitReason
-from ..paths import REPO_ROOT
+from ..errors import CampaignError, ExitReason, ProjectNotFoundError
+from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import FolderLock, campaign_folder, move, remove
@@ -123,8 +123,8 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
 def _display_path(path: Path) -> str:
     """An FMU path as runs.parquet records it: relative to the repository when inside it."""
     try:
-        return str(Path(path).resolve().relative_to(REPO_ROOT))
-    except ValueError:
+        return str(Path(path).resolve().relative_to(project_root()))
+    except (ValueError, ProjectNotFoundError):
         return str(path)
 
 
@@ -140,9 +140,9 @@ def write_runs_table(exp: Experiment, directory: Path, journal: dict[str, dict])
 
 def _git_revision() -> str | None:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=project_root(), capture_output=True, text=True,
                               timeout=5).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
+    except (OSError, subprocess.SubprocessError, ProjectNotFoundError):
         return None
 
 
@@ -243,8 +243,11 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
 
 def _dask_client(options: CampaignOptions):
     """(client, LocalCluster or None); connected before any result is touched."""
-    import dask
-    from distributed import Client, LocalCluster
+    try:
+        import dask
+        from distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise CampaignError(f"--executor dask needs Dask: pip install 'windquad-cosim[dask]' ({exc})") from None
 
     # workers must be allowed to start the supervised child processes
     with dask.config.set({"distributed.worker.daemon": False}):

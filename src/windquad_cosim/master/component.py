@@ -39,7 +39,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ModelDescription
 
-from ..errors import FmuError, SystemDescriptionError
+from ..errors import FmuError, SystemDescriptionError, WindquadError
 from ..scratch import make_scratch
 from .archive import check_archive, check_fmi_version
 
@@ -97,7 +97,11 @@ def unpack(path: Path | str) -> UnpackedFmu:
     path = Path(path).resolve()
     if not path.is_file():
         from ..paths import fmu_build_dir
-        hint = " (build the project's FMUs with `make fmus`)" if fmu_build_dir().resolve() in path.parents else ""
+        try:
+            ours = fmu_build_dir().resolve() in path.parents
+        except WindquadError:  # no project found: no build folder to point at
+            ours = False
+        hint = " (build the project's FMUs with `make fmus`)" if ours else ""
         raise SystemDescriptionError([f"FMU file {path} does not exist{hint}"])
     stat = path.stat()
     key = (str(path), stat.st_mtime, stat.st_size)
