@@ -6,39 +6,25 @@ Reads what the campaign runner leaves in a results directory (DESIGN.md, "Result
 runs.parquet (one row per run), manifest.json (the swept keys, the selected runs, how
 the campaign was run) and timeseries/<run_id>.parquet (the recorded series of a run).
 
-Both files carry the same content: the campaign and how to reproduce it, the run table,
-one figure per swept parameter (every main metric against it, completed runs only), and
-for a few selected runs the figures the paper shows (MODEL.md section 5): trajectory
-against the reference, tracking error, wind against its estimate per axis, heading
-against psi_d, heading rate, and the inputs v_q and tau_psi.
+Both files carry the same content, one function per section: the campaign, how to
+reproduce it, the run table, a comparison table per swept FMU, one figure per swept
+parameter (every main metric against it, completed runs only), and for a few selected
+runs the figures the paper shows (MODEL.md section 5), then notes on the input.
 
-The HTML embeds its figures as base64 PNG and refers to nothing outside itself. The
-Markdown refers to the same PNGs written to results_dir/report_files/.
-
-Figures are drawn on matplotlib Figure objects with the Agg canvas, never through
-pyplot, so making a report neither changes the caller's backend nor leaves figures
-open."""
+The blocks and their rendering are in study/document.py, the figures in
+study/figures.py; the Markdown refers to the PNGs written to results_dir/report_files/."""
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import json
-import math
-import os
-import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
 
-from ..campaign.metrics import MetricSettings, wrap
+from ..campaign.metrics import MetricSettings
+from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
+from .figures import is_categorical, metric_figure, run_figure
 
 MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_west_error", "final_west_error",
@@ -52,6 +38,9 @@ METRIC_UNITS = {
     "rms_tau_psi": "N.m", "rms_v_q": "m/s",
     "saturation_fraction": "-", "tau_total_variation_rate": "N.m/s",
 }
+# the metrics of the comparison tables of a swept FMU
+COMPARISON_METRICS = ("rms_pos_error_ss", "max_pos_error_ss", "rms_west_static_error", "rms_tau_psi",
+                      "tau_total_variation_rate")
 STATUS_ORDER = ("completed", "diverged", "discarded", "error", "invalid", "crashed", "timeout")
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate",
                "wall_time_s", "setup_s", "init_s", "step_s", "write_s")
@@ -60,51 +49,39 @@ DEFAULT_SELECTED = 4
 MAX_SELECTED = 8
 MAX_TABLE_ROWS = 50
 MAX_MESSAGE = 160
-FIG_DIR = "report_files"
-DPI = 90
-
-
-
-# ----------------------------------------------------------------------------- content
-# The report is built once as a list of blocks, then rendered twice (Markdown, HTML).
-
-@dataclass
-class Heading:
-    level: int
-    text: str
-
-
-@dataclass
-class Para:
-    text: str                       # `backticks` mark code
-
-
-@dataclass
-class Bullets:
-    items: list[str]                # `backticks` mark code
-
-
-@dataclass
-class Code:
-    text: str
-
-
-@dataclass
-class Table:
-    header: list[str]
-    rows: list[list[str]]
-    numeric: list[bool]             # per column: right-aligned
-    row_class: list[str] = field(default_factory=list)
-
-
-@dataclass
-class Image:
-    png: bytes
-    name: str                       # file name under report_files/
-    alt: str
 
 
 # ----------------------------------------------------------------------------- input
+
+@dataclass
+class _Campaign:
+    """What the sections read: the results directory and what was found in it."""
+    results_dir: Path
+    runs: pd.DataFrame
+    manifest: dict
+    swept: list[str]                # swept keys that have a column
+    metrics: list[str]              # main metrics that have a column
+    notes: list[str]                # problems of the input, listed at the end
+
+    @property
+    def name(self) -> str:
+        return str(self.manifest.get("campaign") or self.results_dir.resolve().name)
+
+    @property
+    def done(self) -> pd.DataFrame:
+        return self.runs[self.runs["status"] == "completed"]
+
+
+def _read_campaign(results_dir: Path) -> _Campaign:
+    runs, manifest = _load(results_dir)
+    notes: list[str] = []
+    swept = _swept(runs, manifest, notes)
+    metrics = [m for m in MAIN_METRICS if m in runs.columns]
+    missing_metrics = [m for m in MAIN_METRICS if m not in runs.columns]
+    if missing_metrics:
+        notes.append(f"metric column(s) not in runs.parquet: {', '.join(missing_metrics)}")
+    return _Campaign(results_dir, runs, manifest, swept, metrics, notes)
+
 
 def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
     results_dir = Path(results_dir)
@@ -123,17 +100,20 @@ def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
     runs["run_id"] = runs["run_id"].astype(str)
     runs["status"] = runs["status"].astype(str)
     runs["message"] = runs["message"].fillna("").astype(str) if "message" in runs.columns else ""
+    return runs, _load_manifest(results_dir / "manifest.json")
 
-    manifest_path = results_dir / "manifest.json"
-    manifest: dict = {}
-    if manifest_path.is_file():
-        try:
-            manifest = json.loads(manifest_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{manifest_path}: not valid JSON ({exc})") from None
-        if not isinstance(manifest, dict):
-            raise ValueError(f"{manifest_path}: expected a JSON object")
-    return runs, manifest
+
+def _load_manifest(path: Path) -> dict:
+    """The manifest, or {} when there is none."""
+    if not path.is_file():
+        return {}
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return manifest
 
 
 def _parameter_columns(runs: pd.DataFrame) -> list[str]:
@@ -179,33 +159,6 @@ def _read_series(results_dir: Path, run_id: str) -> tuple[pd.DataFrame | None, s
 
 # ----------------------------------------------------------------------------- formatting
 
-def _is_missing(v: Any) -> bool:
-    if v is None or v is pd.NA or v is pd.NaT:
-        return True
-    try:
-        return isinstance(v, (float, np.floating)) and math.isnan(v)
-    except TypeError:
-        return False
-
-
-def fmt(v: Any) -> str:
-    """A value in a table cell, compactly: 4 significant digits, true/false, '-' for missing."""
-    if _is_missing(v):
-        return "-"
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        if v == 0:
-            return "0"
-        return f"{v:.4g}"
-    return str(v)
-
-
 def _short(text: str, n: int = MAX_MESSAGE) -> str:
     text = " ".join(str(text).split())
     return text if len(text) <= n else text[: n - 1] + "\u2026"
@@ -220,180 +173,169 @@ def _swept_text(row: pd.Series, swept: list[str]) -> str:
     return ", ".join(f"{k} = {fmt(row[k])}" for k in swept)
 
 
-# ----------------------------------------------------------------------------- figures
-
-def _png(fig: Figure) -> bytes:
-    buf = io.BytesIO()
-    FigureCanvasAgg(fig)
-    fig.savefig(buf, format="png", dpi=DPI)
-    fig.clear()
-    return buf.getvalue()
-
-
-def _is_categorical(s: pd.Series) -> bool:
-    if pd.api.types.is_bool_dtype(s):
-        return True
-    if pd.api.types.is_numeric_dtype(s):
-        return False
-    values = s.dropna()
-    if values.map(lambda v: isinstance(v, (bool, np.bool_))).any():
-        return True
-    return pd.to_numeric(values, errors="coerce").isna().any()
-
-
-# tick labels without a separate offset or power-of-ten text (it would collide with titles)
-COMPACT = FuncFormatter(lambda v, _pos: "0" if v == 0 else f"{v:.4g}")
-
-
-def _no_data(ax, text: str = "no data") -> None:
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.5")
-
-
-def _metric_figure(done: pd.DataFrame, param: str, metrics: list[str]) -> Figure:
-    ncols = min(4, len(metrics))
-    nrows = math.ceil(len(metrics) / ncols)
-    height = 2.7 * nrows + 0.6
-    fig = Figure(figsize=(3.3 * ncols, height), dpi=DPI)
-    fig.subplots_adjust(left=0.06, right=0.985, bottom=0.5 / height, top=1 - 0.55 / height,
-                        hspace=0.55, wspace=0.28)
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
-    s = done[param]
-    keep = ~s.map(_is_missing)
-    s = s[keep]
-    categorical = _is_categorical(s)
-    if categorical:
-        cats = sorted(s.unique(), key=lambda v: (str(type(v)), v if isinstance(v, (int, float, bool, np.bool_))
-                                                 else str(v)))
-        pos = {c: i for i, c in enumerate(cats)}
-        x = s.map(pos).to_numpy(dtype=float)
-        # spread points of one category (replicates, other swept keys) a little apart;
-        # a fixed seed, so the same results give the same figure
-        x_plot = x + np.random.default_rng(0).uniform(-0.15, 0.15, len(x))
-    else:
-        x = pd.to_numeric(s).to_numpy(dtype=float)
-        x_plot = x
-    repeated = len(np.unique(x)) < len(x)
-    log_x = (not categorical and len(x) and np.all(x > 0) and x.max() / x.min() >= 100)
-    for ax, metric in zip(axes, metrics):
-        y = pd.to_numeric(done.loc[keep, metric], errors="coerce").to_numpy(dtype=float)
-        ok = np.isfinite(y)
-        ax.set_title(_label(metric), fontsize=9)
-        ax.tick_params(labelsize=8)
-        ax.yaxis.set_major_formatter(COMPACT)
-        ax.grid(True, alpha=0.3)
-        if not ok.any():
-            _no_data(ax)
-        else:
-            ax.scatter(x_plot[ok], y[ok], s=20, alpha=0.65, color="C0", edgecolors="none")
-            if repeated:  # median per value when values repeat (grids, replicates)
-                med = pd.Series(y[ok]).groupby(x[ok]).median()
-                if categorical:
-                    ax.hlines(med.to_numpy(), med.index - 0.25, med.index + 0.25, color="C1", lw=1.5)
-                else:
-                    ax.plot(med.index, med.to_numpy(), color="C1", lw=1.2, alpha=0.9)
-        if categorical:
-            ax.set_xticks(range(len(cats)), [fmt(c) for c in cats])
-            ax.set_xlim(-0.5, len(cats) - 0.5)
-        elif log_x:
-            ax.set_xscale("log")
-        ax.set_xlabel(param, fontsize=8)
-    for ax in axes[len(metrics):]:
-        ax.set_visible(False)
-    note = ", orange: median per value" if repeated else ""
-    fig.suptitle(f"Metrics against {param} ({len(s)} completed runs{note})", fontsize=11)
-    return fig
-
-
-def _series(df: pd.DataFrame, name: str) -> np.ndarray | None:
-    return df[name].to_numpy(dtype=float) if name in df.columns else None
-
-
-def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel: str, title: str) -> None:
-    ax.set_title(title, fontsize=9)
-    ax.set_ylabel(ylabel, fontsize=8)
-    ax.set_xlabel("time [s]", fontsize=8)
-    ax.tick_params(labelsize=8)
-    ax.yaxis.set_major_formatter(COMPACT)
-    ax.grid(True, alpha=0.3)
-    drawn = [(v, label, kw) for v, label, kw in lines if v is not None]
-    if not drawn:
-        _no_data(ax, "not recorded")
-        return
-    absent = [label for v, label, _ in lines if v is None]
-    if absent:
-        ax.set_title(f"{title} ({', '.join(absent)}: not recorded)", fontsize=9)
-    for v, label, kw in drawn:
-        ax.plot(t, v, label=label, lw=1.1, **kw)
-    ax.legend(fontsize=7, loc="best")
-
-
-def _run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
-    fig = Figure(figsize=(11, 15), dpi=DPI)
-    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.07, right=0.985, bottom=0.035,
-                          top=0.925, hspace=0.42, wspace=0.2)
-    t = df["time"].to_numpy(dtype=float)
-    x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
-
-    ax = fig.add_subplot(gs[0, :])
-    ax.set_title("trajectory in the plane", fontsize=9)
-    ax.set_xlabel("x (east) [m]", fontsize=8)
-    ax.set_ylabel("y (north) [m]", fontsize=8)
-    ax.tick_params(labelsize=8)
-    ax.grid(True, alpha=0.3)
-    if xd is not None and yd is not None:
-        ax.plot(xd, yd, "--", color="0.35", lw=1.2, label="reference (x_d, y_d)")
-    if x is not None and y is not None:
-        ax.plot(x, y, color="C0", lw=1.2, label="quadrotor (x, y)")
-        ax.plot(x[:1], y[:1], "o", color="C0", ms=4, label="start")
-    if ax.lines:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7, loc="best")
-    else:
-        _no_data(ax, "not recorded")
-
-    ax = fig.add_subplot(gs[1, 0])
-    e = np.hypot(x - xd, y - yd) if all(v is not None for v in (x, y, xd, yd)) else None
-    _plot_lines(ax, t, [(e, "|zeta - zeta_d|", {"color": "C3"})], "position error [m]", "tracking error")
-
-    ax = fig.add_subplot(gs[1, 1])
-    lines = [(_series(df, "plant.r"), "r", {"color": "C2"})]
-    if "controller.e_r" in df.columns:  # recorded by newer controllers: the paper's bounded psi_2 (A2)
-        lines.append((_series(df, "controller.e_r"), "e_r = r - psi_d'", {"color": "C5", "ls": "--"}))
-    _plot_lines(ax, t, lines, "heading rate [rad/s]", "heading rate r")
-
-    for col, axis in enumerate("xy"):
-        ax = fig.add_subplot(gs[2, col])
-        _plot_lines(ax, t, [(_series(df, f"wind.wind_{axis}"), f"wind_{axis}", {"color": "0.3"}),
-                            (_series(df, f"controller.w_hat_{axis}"), f"estimate w_hat_{axis}",
-                             {"color": "C1", "ls": "--"})],
-                    "wind [m/s]", f"wind and its estimate, {axis} axis")
-
-    psi, psi_d = _series(df, "plant.psi"), _series(df, "controller.psi_d")
-    ax = fig.add_subplot(gs[3, 0])
-    _plot_lines(ax, t, [(psi, "psi", {"color": "C0"}), (psi_d, "psi_d (command)", {"color": "C1", "ls": "--"})],
-                "heading [rad]", "heading and its command (as recorded)")
-    ax = fig.add_subplot(gs[3, 1])
-    err = wrap(psi - psi_d) if psi is not None and psi_d is not None else None
-    _plot_lines(ax, t, [(err, "wrap(psi - psi_d)", {"color": "C4"})], "heading error [rad]",
-                "heading error, wrapped to (-pi, pi]")
-
-    ax = fig.add_subplot(gs[4, 0])
-    _plot_lines(ax, t, [(_series(df, "controller.v_q"), "v_q", {"color": "C0"})], "v_q [m/s]",
-                "speed command v_q")
-    ax = fig.add_subplot(gs[4, 1])
-    tau = _series(df, "controller.tau_psi")
-    _plot_lines(ax, t, [(tau, "tau_psi", {"color": "C0"})], "tau_psi [N.m]", "yaw torque tau_psi")
-    if tau is not None and tau_max is not None and math.isfinite(tau_max):
-        for sign in (1, -1):
-            ax.axhline(sign * tau_max, color="C3", lw=0.8, ls=":",
-                       label=f"\u00b1tau_max = {tau_max:g}{tau_max_note}" if sign > 0 else None)
-        ax.legend(fontsize=7, loc="best")
-
-    fig.suptitle(title, fontsize=11)
-    return fig
+def _safe(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in text)
 
 
 # ----------------------------------------------------------------------------- sections
+
+def _campaign_section(c: _Campaign) -> list[Block]:
+    """What ran: description, status counts, swept keys, when and where, the FMUs."""
+    runs, manifest = c.runs, c.manifest
+    blocks: list[Block] = []
+    if manifest.get("description"):
+        blocks.append(Para(str(manifest["description"]).strip()))
+    counts = runs["status"].value_counts()
+    order = [s for s in STATUS_ORDER if s in counts.index] + sorted(s for s in counts.index if s not in STATUS_ORDER)
+    blocks.append(Para(f"{len(runs)} runs: " + ", ".join(f"{counts[s]} {s}" for s in order) + "."))
+    facts = []
+    if c.swept:
+        facts.append("swept parameters: " + ", ".join(f"`{k}`" for k in c.swept))
+    else:
+        facts.append("swept parameters: none (a single configuration)")
+    if "replicate" in runs.columns and runs["replicate"].nunique() > 1:
+        facts.append(f"replicates: {runs['replicate'].nunique()}")
+    for key, label in (("started", "started"), ("finished", "finished"), ("host", "host"),
+                       ("git_revision", "git revision")):
+        if manifest.get(key):
+            facts.append(f"{label}: {manifest[key]}")
+    if "wall_time_s" in runs.columns:
+        wall = pd.to_numeric(runs["wall_time_s"], errors="coerce")
+        if wall.notna().any():
+            facts.append(f"run wall time: total {fmt(wall.sum())} s, median {fmt(wall.median())} s per run")
+    if isinstance(manifest.get("versions"), dict) and manifest["versions"]:
+        facts.append("versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()))
+    blocks.append(Bullets(facts))
+    if isinstance(manifest.get("fmus"), dict) and manifest["fmus"]:
+        rows = [[str(comp), str((f or {}).get("path", "")), str((f or {}).get("sha256", ""))[:16]]
+                for comp, f in manifest["fmus"].items()]
+        blocks.append(Table(["component", "FMU", "sha256 (first 16)"], rows, [False] * 3))
+    return blocks
+
+
+def _reproduce_section(c: _Campaign) -> list[Block]:
+    experiment = c.manifest.get("experiment") or "<experiment.toml>"
+    command = str(c.manifest.get("command") or "")
+    ran = "windquad " + command[command.index("run-campaign"):] if "run-campaign" in command else \
+        f"windquad run-campaign {experiment}"  # as it was run, with its --set options
+    return [Heading(2, "Reproduce"),
+            Code(f"{ran}\nwindquad report {c.results_dir}"),
+            Para("A rerun picks up where a campaign stopped; runs are identified by a hash "
+                 "of their content (run_id).")]
+
+
+def _runs_section(c: _Campaign) -> list[Block]:
+    """The run table (the first MAX_TABLE_ROWS), then the runs that did not complete."""
+    runs, swept, metrics = c.runs, c.swept, c.metrics
+    blocks: list[Block] = [Heading(2, "Runs")]
+    if len(runs) > MAX_TABLE_ROWS:
+        blocks.append(Para(f"The first {MAX_TABLE_ROWS} of {len(runs)} runs in design order; "
+                           "every run is in `runs.parquet`."))
+    has_message = bool((runs["message"].str.strip() != "").any())
+    header = ["run_id", "status"] + swept + metrics + (["message"] if has_message else [])
+    numeric = [False, False] + [not is_categorical(runs[k]) for k in swept] + [True] * len(metrics) + \
+        ([False] if has_message else [])
+    rows, classes = [], []
+    for _, row in runs.head(MAX_TABLE_ROWS).iterrows():
+        cells = [row["run_id"], row["status"]] + [fmt(row[k]) for k in swept] + [fmt(row[m]) for m in metrics]
+        if has_message:
+            cells.append(_short(row["message"]))
+        rows.append(cells)
+        classes.append("" if row["status"] == "completed" else "failed")
+    blocks.append(Table(header, rows, numeric, classes))
+    units = ", ".join(f"{m} [{METRIC_UNITS[m]}]" for m in metrics if METRIC_UNITS.get(m, "-") != "-")
+    if units:
+        blocks.append(Para(f"Units: {units}."))
+    return blocks + _failed_runs(c)
+
+
+def _failed_runs(c: _Campaign) -> list[Block]:
+    failed = c.runs[c.runs["status"] != "completed"]
+    if not len(failed):
+        return []
+    blocks: list[Block] = [Heading(3, f"Runs that did not complete ({len(failed)})")]
+    if len(failed) > MAX_TABLE_ROWS:
+        blocks.append(Para(f"The first {MAX_TABLE_ROWS} of {len(failed)}."))
+    rows = [[r["run_id"], r["status"]] + [fmt(r[k]) for k in c.swept] + [_short(r["message"], 400) or "-"]
+            for _, r in failed.head(MAX_TABLE_ROWS).iterrows()]
+    blocks.append(Table(["run_id", "status"] + c.swept + ["message"], rows,
+                        [False, False] + [False] * len(c.swept) + [False], ["failed"] * len(rows)))
+    return blocks
+
+
+def _comparison_sections(c: _Campaign) -> list[Block]:
+    """A swept FMU (a controller comparison): one table per metric, FMU x condition."""
+    done = c.done
+    blocks: list[Block] = []
+    for key in [k for k in c.swept if k.endswith(".fmu")]:
+        conditions = [k for k in c.swept if k != key and k in done.columns]
+        blocks.append(Heading(2, f"Comparison of `{key}`"))
+        blocks.append(Para("Completed runs; one row per FMU, one column per combination of the other swept "
+                           "values" + (f" ({', '.join(conditions)})" if conditions else "") + "."))
+        label = done[conditions].apply(lambda r: ", ".join(fmt(v) for v in r), axis=1) if conditions else \
+            pd.Series("all", index=done.index)
+        table = done.assign(_condition=label, _fmu=done[key].map(lambda v: Path(str(v)).name))
+        for metric in [m for m in COMPARISON_METRICS if m in done.columns]:
+            pivot = table.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median",
+                                      sort=False)
+            unit = METRIC_UNITS.get(metric)
+            blocks.append(Heading(3, f"{metric}" + (f" [{unit}]" if unit and unit != "-" else "")))
+            blocks.append(Table([key] + [str(col) for col in pivot.columns],
+                                [[str(i)] + [fmt(v) for v in r] for i, r in zip(pivot.index, pivot.to_numpy())],
+                                [False] + [True] * len(pivot.columns)))
+    return blocks
+
+
+def _metrics_section(c: _Campaign) -> list[Block]:
+    """Every main metric against each swept parameter, completed runs only."""
+    done = c.done
+    blocks: list[Block] = [Heading(2, "Metrics against the swept parameters")]
+    if not c.swept:
+        return blocks + [Para("No parameter was swept.")]
+    if done.empty:
+        return blocks + [Para("No run completed: nothing to draw.")]
+    if not c.metrics:
+        return blocks + [Para("runs.parquet has none of the main metrics.")]
+    blocks.append(Para(f"Completed runs only ({len(done)}); every point is a run, replicates included."))
+    titles = {m: _label(m) for m in c.metrics}
+    for i, param in enumerate(c.swept):
+        blocks.append(Heading(3, param))
+        png = figure_png(metric_figure(done, param, c.metrics, titles))
+        blocks.append(Image(png, f"metrics_{i:02d}_{_safe(param)}.png", f"metrics against {param}"))
+    return blocks
+
+
+def _selected_section(c: _Campaign, selected: int | None) -> list[Block]:
+    """The time series of a few runs: those manifest.json selects, else the first completed."""
+    ids, how = _selected_ids(c.runs, c.manifest, selected, c.notes)
+    blocks: list[Block] = [Heading(2, "Selected runs"), Para(f"Time series of {how}." if ids else "No run selected.")]
+    by_id = c.runs.set_index("run_id", drop=False)
+    for rid in ids:
+        row = by_id.loc[rid]
+        if isinstance(row, pd.DataFrame):  # a duplicated run_id: take its first row
+            row = row.iloc[0]
+        blocks += _selected_run(c, rid, row)
+    return blocks
+
+
+def _selected_run(c: _Campaign, rid: str, row: pd.Series) -> list[Block]:
+    facts = [f"status: {row['status']}" + (f" ({_short(row['message'])})" if row["message"] else "")]
+    if c.swept:
+        facts.append(_swept_text(row, c.swept))
+    if c.metrics and row["status"] == "completed":
+        facts.append(", ".join(f"{m} = {fmt(row[m])}" for m in c.metrics))
+    blocks: list[Block] = [Heading(3, rid), Bullets(facts)]
+    df, why = _read_series(c.results_dir, rid)
+    if df is None:
+        return blocks + [Para(f"No figure: {why}.")]
+    title = rid + (f" ({row['status']})" if row["status"] != "completed" else "")
+    if c.swept:
+        parts = [f"{k} = {fmt(row[k])}" for k in c.swept]
+        title += "\n" + "\n".join(", ".join(parts[i:i + 3]) for i in range(0, len(parts), 3))
+    tau_max, note = _tau_max(row)
+    png = figure_png(run_figure(df, title, tau_max, note))
+    return blocks + [Image(png, f"run_{rid}.png", f"time series of run {rid}")]
+
 
 def _selected_ids(runs: pd.DataFrame, manifest: dict, selected: int | None, notes: list[str]) -> tuple[list[str], str]:
     known = set(runs["run_id"])
@@ -419,7 +361,7 @@ def _selected_ids(runs: pd.DataFrame, manifest: dict, selected: int | None, note
 
 def _tau_max(row: pd.Series) -> tuple[float | None, str]:
     for key in ("controller.tau_max", "plant.tau_max"):
-        if key in row.index and not _is_missing(row[key]):
+        if key in row.index and not is_missing(row[key]):
             try:
                 return float(row[key]), ""
             except (TypeError, ValueError):
@@ -427,275 +369,23 @@ def _tau_max(row: pd.Series) -> tuple[float | None, str]:
     return MetricSettings().tau_max, " (default)"
 
 
-def _build(results_dir: Path, selected: int | None) -> tuple[str, list]:
-    runs, manifest = _load(results_dir)
-    notes: list[str] = []
-    swept = _swept(runs, manifest, notes)
-    metrics = [m for m in MAIN_METRICS if m in runs.columns]
-    missing_metrics = [m for m in MAIN_METRICS if m not in runs.columns]
-    if missing_metrics:
-        notes.append(f"metric column(s) not in runs.parquet: {', '.join(missing_metrics)}")
-    name = str(manifest.get("campaign") or results_dir.resolve().name)
-    blocks: list = [Heading(1, f"Campaign report: {name}")]
-
-    # 1. the campaign
-    if manifest.get("description"):
-        blocks.append(Para(str(manifest["description"]).strip()))
-    counts = runs["status"].value_counts()
-    order = [s for s in STATUS_ORDER if s in counts.index] + sorted(s for s in counts.index if s not in STATUS_ORDER)
-    blocks.append(Para(f"{len(runs)} runs: " + ", ".join(f"{counts[s]} {s}" for s in order) + "."))
-    facts = []
-    if swept:
-        facts.append("swept parameters: " + ", ".join(f"`{k}`" for k in swept))
-    else:
-        facts.append("swept parameters: none (a single configuration)")
-    if "replicate" in runs.columns and runs["replicate"].nunique() > 1:
-        facts.append(f"replicates: {runs['replicate'].nunique()}")
-    for key, label in (("started", "started"), ("finished", "finished"), ("host", "host"),
-                       ("git_revision", "git revision")):
-        if manifest.get(key):
-            facts.append(f"{label}: {manifest[key]}")
-    if "wall_time_s" in runs.columns:
-        wall = pd.to_numeric(runs["wall_time_s"], errors="coerce")
-        if wall.notna().any():
-            facts.append(f"run wall time: total {fmt(wall.sum())} s, median {fmt(wall.median())} s per run")
-    if isinstance(manifest.get("versions"), dict) and manifest["versions"]:
-        facts.append("versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()))
-    blocks.append(Bullets(facts))
-    if isinstance(manifest.get("fmus"), dict) and manifest["fmus"]:
-        rows = [[str(c), str((f or {}).get("path", "")), str((f or {}).get("sha256", ""))[:16]]
-                for c, f in manifest["fmus"].items()]
-        blocks.append(Table(["component", "FMU", "sha256 (first 16)"], rows, [False] * 3))
-    blocks.append(Heading(2, "Reproduce"))
-    experiment = manifest.get("experiment") or "<experiment.toml>"
-    command = str(manifest.get("command") or "")
-    ran = "windquad " + command[command.index("run-campaign"):] if "run-campaign" in command else \
-        f"windquad run-campaign {experiment}"  # as it was run, with its --set options
-    blocks.append(Code(f"{ran}\nwindquad report {results_dir}"))
-    blocks.append(Para("A rerun picks up where a campaign stopped; runs are identified by a hash "
-                       "of their content (run_id)."))
-
-    # 2. the run table
-    blocks.append(Heading(2, "Runs"))
-    shown = runs.head(MAX_TABLE_ROWS)
-    if len(runs) > MAX_TABLE_ROWS:
-        blocks.append(Para(f"The first {MAX_TABLE_ROWS} of {len(runs)} runs in design order; "
-                           "every run is in `runs.parquet`."))
-    has_message = bool((runs["message"].str.strip() != "").any())
-    header = ["run_id", "status"] + swept + metrics + (["message"] if has_message else [])
-    numeric = [False, False] + [not _is_categorical(runs[k]) for k in swept] + [True] * len(metrics) + \
-        ([False] if has_message else [])
-    rows, classes = [], []
-    for _, row in shown.iterrows():
-        cells = [row["run_id"], row["status"]] + [fmt(row[k]) for k in swept] + [fmt(row[m]) for m in metrics]
-        if has_message:
-            cells.append(_short(row["message"]))
-        rows.append(cells)
-        classes.append("" if row["status"] == "completed" else "failed")
-    blocks.append(Table(header, rows, numeric, classes))
-    units = ", ".join(f"{m} [{METRIC_UNITS[m]}]" for m in metrics if METRIC_UNITS.get(m, "-") != "-")
-    if units:
-        blocks.append(Para(f"Units: {units}."))
-    failed = runs[runs["status"] != "completed"]
-    if len(failed):
-        blocks.append(Heading(3, f"Runs that did not complete ({len(failed)})"))
-        if len(failed) > MAX_TABLE_ROWS:
-            blocks.append(Para(f"The first {MAX_TABLE_ROWS} of {len(failed)}."))
-        frows = [[r["run_id"], r["status"]] + [fmt(r[k]) for k in swept] + [_short(r["message"], 400) or "-"]
-                 for _, r in failed.head(MAX_TABLE_ROWS).iterrows()]
-        blocks.append(Table(["run_id", "status"] + swept + ["message"], frows,
-                            [False, False] + [False] * len(swept) + [False], ["failed"] * len(frows)))
-
-    # 2b. a swept FMU (a controller comparison): one table per main metric, FMU x condition
-    done = runs[runs["status"] == "completed"]
-    for key in [k for k in swept if k.endswith(".fmu")]:
-        conditions = [k for k in swept if k != key and k in done.columns]
-        blocks.append(Heading(2, f"Comparison of `{key}`"))
-        blocks.append(Para("Completed runs; one row per FMU, one column per combination of the other swept "
-                           "values" + (f" ({', '.join(conditions)})" if conditions else "") + "."))
-        label = done[conditions].apply(lambda r: ", ".join(fmt(v) for v in r), axis=1) if conditions else \
-            pd.Series("all", index=done.index)
-        table = done.assign(_condition=label, _fmu=done[key].map(lambda v: Path(str(v)).name))
-        for metric in [m for m in ("rms_pos_error_ss", "max_pos_error_ss", "rms_west_static_error",
-                                   "rms_tau_psi", "tau_total_variation_rate") if m in done.columns]:
-            pivot = table.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median",
-                                      sort=False)
-            unit = METRIC_UNITS.get(metric)
-            blocks.append(Heading(3, f"{metric}" + (f" [{unit}]" if unit and unit != "-" else "")))
-            blocks.append(Table([key] + [str(c) for c in pivot.columns],
-                                [[str(i)] + [fmt(v) for v in r] for i, r in zip(pivot.index, pivot.to_numpy())],
-                                [False] + [True] * len(pivot.columns)))
-
-    # 3. metrics against each swept parameter
-    blocks.append(Heading(2, "Metrics against the swept parameters"))
-    done = runs[runs["status"] == "completed"]
-    if not swept:
-        blocks.append(Para("No parameter was swept."))
-    elif done.empty:
-        blocks.append(Para("No run completed: nothing to draw."))
-    elif not metrics:
-        blocks.append(Para("runs.parquet has none of the main metrics."))
-    else:
-        blocks.append(Para(f"Completed runs only ({len(done)}); every point is a run, replicates included."))
-        for i, param in enumerate(swept):
-            blocks.append(Heading(3, param))
-            png = _png(_metric_figure(done, param, metrics))
-            blocks.append(Image(png, f"metrics_{i:02d}_{_safe(param)}.png", f"metrics against {param}"))
-
-    # 4. selected runs
-    ids, how = _selected_ids(runs, manifest, selected, notes)
-    blocks.append(Heading(2, "Selected runs"))
-    if not ids:
-        blocks.append(Para("No run selected."))
-    else:
-        blocks.append(Para(f"Time series of {how}."))
-    by_id = runs.set_index("run_id", drop=False)
-    for rid in ids:
-        row = by_id.loc[rid]
-        if isinstance(row, pd.DataFrame):  # a duplicated run_id: take its first row
-            row = row.iloc[0]
-        blocks.append(Heading(3, rid))
-        facts = [f"status: {row['status']}" + (f" ({_short(row['message'])})" if row["message"] else "")]
-        if swept:
-            facts.append(_swept_text(row, swept))
-        if metrics and row["status"] == "completed":
-            facts.append(", ".join(f"{m} = {fmt(row[m])}" for m in metrics))
-        blocks.append(Bullets(facts))
-        df, why = _read_series(results_dir, rid)
-        if df is None:
-            blocks.append(Para(f"No figure: {why}."))
-            continue
-        title = rid + (f" ({row['status']})" if row["status"] != "completed" else "")
-        if swept:
-            parts = [f"{k} = {fmt(row[k])}" for k in swept]
-            title += "\n" + "\n".join(", ".join(parts[i:i + 3]) for i in range(0, len(parts), 3))
-        tau_max, note = _tau_max(row)
-        png = _png(_run_figure(df, title, tau_max, note))
-        blocks.append(Image(png, f"run_{rid}.png", f"time series of run {rid}"))
-
-    if notes:
-        blocks.append(Heading(2, "Notes"))
-        blocks.append(Bullets(notes))
-    return name, blocks
+def _notes_section(c: _Campaign) -> list[Block]:
+    return [Heading(2, "Notes"), Bullets(c.notes)] if c.notes else []
 
 
-def _safe(text: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in text)
+# ----------------------------------------------------------------------------- the report
 
-
-# ----------------------------------------------------------------------------- rendering
-
-def _md_inline(text: str) -> str:
-    return text.replace("<", "&lt;")
-
-
-def _md_cell(text: str) -> str:
-    return " ".join(str(text).split()).replace("\\", "\\\\").replace("|", "\\|").replace("<", "&lt;") or " "
-
-
-def _render_md(blocks: list) -> str:
-    out: list[str] = []
-    for b in blocks:
-        if isinstance(b, Heading):
-            out.append("#" * b.level + " " + b.text)
-        elif isinstance(b, Para):
-            out.append(_md_inline(b.text))
-        elif isinstance(b, Bullets):
-            out.append("\n".join("- " + _md_inline(i) for i in b.items))
-        elif isinstance(b, Code):
-            out.append("```\n" + b.text + "\n```")
-        elif isinstance(b, Table):
-            lines = ["| " + " | ".join(_md_cell(h) for h in b.header) + " |",
-                     "|" + "|".join("---:" if n else "---" for n in b.numeric) + "|"]
-            lines += ["| " + " | ".join(_md_cell(c) for c in r) + " |" for r in b.rows]
-            out.append("\n".join(lines))
-        elif isinstance(b, Image):
-            out.append(f"![{b.alt}]({FIG_DIR}/{b.name})")
-    return "\n\n".join(out) + "\n"
-
-
-def _html_inline(text: str) -> str:
-    parts = text.split("`")
-    if len(parts) % 2 == 0:  # unbalanced backticks: plain text
-        return html.escape(text)
-    return "".join(f"<code>{html.escape(p)}</code>" if i % 2 else html.escape(p) for i, p in enumerate(parts))
-
-
-CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto;
-       max-width: 1150px; padding: 0 1em; color: #222; line-height: 1.45; }
-h1 { font-size: 1.6em; border-bottom: 2px solid #ddd; padding-bottom: .2em; }
-h2 { font-size: 1.3em; margin-top: 1.8em; border-bottom: 1px solid #eee; }
-h3 { font-size: 1.05em; margin-top: 1.4em; font-family: ui-monospace, Menlo, Consolas, monospace; }
-code, pre { font-family: ui-monospace, Menlo, Consolas, monospace; font-size: .92em; }
-pre { background: #f5f5f5; padding: .6em .8em; border-radius: 4px; overflow-x: auto; }
-code { background: #f3f3f3; padding: 0 .2em; border-radius: 3px; }
-.table-wrap { overflow-x: auto; }
-table { border-collapse: collapse; font-size: .82em; margin: .6em 0; }
-th, td { border: 1px solid #ddd; padding: .2em .45em; text-align: left; vertical-align: top; }
-th { background: #f0f0f0; position: sticky; top: 0; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-tr.failed td { background: #fdeeee; }
-img { max-width: 100%; height: auto; display: block; margin: .6em 0; }
-"""
-
-
-def _render_html(title: str, blocks: list) -> str:
-    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-           '<meta name="viewport" content="width=device-width, initial-scale=1">',
-           f"<title>{html.escape(title)}</title>", f"<style>{CSS}</style>", "</head>", "<body>"]
-    for b in blocks:
-        if isinstance(b, Heading):
-            out.append(f"<h{b.level}>{html.escape(b.text)}</h{b.level}>")
-        elif isinstance(b, Para):
-            out.append(f"<p>{_html_inline(b.text)}</p>")
-        elif isinstance(b, Bullets):
-            out.append("<ul>" + "".join(f"<li>{_html_inline(i)}</li>" for i in b.items) + "</ul>")
-        elif isinstance(b, Code):
-            out.append(f"<pre>{html.escape(b.text)}</pre>")
-        elif isinstance(b, Table):
-            rows = []
-            head = "".join(f"<th>{html.escape(h)}</th>" for h in b.header)
-            for i, r in enumerate(b.rows):
-                cls = b.row_class[i] if i < len(b.row_class) else ""
-                cells = "".join(f'<td class="num">{html.escape(c)}</td>' if b.numeric[j] else
-                                f"<td>{html.escape(c)}</td>" for j, c in enumerate(r))
-                rows.append(f'<tr class="{cls}">{cells}</tr>' if cls else f"<tr>{cells}</tr>")
-            out.append(f'<div class="table-wrap"><table><thead><tr>{head}</tr></thead><tbody>'
-                       + "".join(rows) + "</tbody></table></div>")
-        elif isinstance(b, Image):
-            data = base64.b64encode(b.png).decode("ascii")
-            out.append(f'<img alt="{html.escape(b.alt)}" src="data:image/png;base64,{data}">')
-    out += ["</body>", "</html>"]
-    return "\n".join(out) + "\n"
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-
-
-def write_document(directory: Path, stem: str, title: str, blocks: list) -> tuple[Path, Path]:
-    """Render blocks to directory/<stem>.md (figures in directory/<stem>_files/, or
-    report_files/ for the campaign report) and a self-contained directory/<stem>.html."""
-    fig_name = FIG_DIR if stem == "report" else f"{stem}_files"
-    fig_dir = directory / fig_name
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    for old in fig_dir.glob("*.png"):  # figures of an earlier report
-        old.unlink()
-    for b in blocks:
-        if isinstance(b, Image):
-            _write_atomic(fig_dir / b.name, b.png)
-    md_path, html_path = directory / f"{stem}.md", directory / f"{stem}.html"
-    _write_atomic(md_path, _render_md(blocks).replace(f"]({FIG_DIR}/", f"]({fig_name}/").encode("utf-8"))
-    _write_atomic(html_path, _render_html(title, blocks).encode("utf-8"))
-    return md_path, html_path
+def _build(results_dir: Path, selected: int | None) -> tuple[str, list[Block]]:
+    c = _read_campaign(results_dir)
+    blocks: list[Block] = [Heading(1, f"Campaign report: {c.name}")]
+    blocks += _campaign_section(c)
+    blocks += _reproduce_section(c)
+    blocks += _runs_section(c)
+    blocks += _comparison_sections(c)
+    blocks += _metrics_section(c)
+    blocks += _selected_section(c, selected)  # may add notes: before the notes
+    blocks += _notes_section(c)
+    return c.name, blocks
 
 
 def write_report(results_dir: Path, selected: int | None = None) -> tuple[Path, Path]:

@@ -14,9 +14,18 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
-from .report import Bullets, Heading, Image, Para, Table, _png, write_document
+from .document import Block, Bullets, Heading, Image, Para, Table, figure_png, write_document
+from .figures import (
+    chatter_figure,
+    gust_figure,
+    heading_inputs_figure,
+    plane_figure,
+    position_error,
+    robustness_figure,
+    wind_figure,
+    window,
+)
 
 CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh", "robustness_wind", "robustness_gust")
 V = 12.0           # m/s, the reference speed of MODEL.md section 5
@@ -60,26 +69,24 @@ class Results:
         return pd.read_parquet(self.dir / campaign / "timeseries" / f"{run.run_id}.parquet")
 
 
-def _window(df: pd.DataFrame, t0: float, t1: float) -> pd.DataFrame:
-    return df[(df.time >= t0) & (df.time < t1)]
-
-
-def _pos_error(df: pd.DataFrame) -> np.ndarray:
-    return np.hypot(df["plant.x"] - df["reference.x_d"], df["plant.y"] - df["reference.y_d"]).to_numpy()
-
-
 def _west_static(df: pd.DataFrame) -> np.ndarray:
     return np.hypot(df["controller.w_hat_x"] - df["wind.static_x"],
                     df["controller.w_hat_y"] - df["wind.static_y"]).to_numpy()
 
 
 def claims(r: Results) -> list[Claim]:
+    """The nine claims, in the paper's order."""
+    return _straight_line_claims(r) + _sinusoid_claims(r) + [_robustness_claim(r), _chattering_claim(r)]
+
+
+def _straight_line_claims(r: Results) -> list[Claim]:
+    """Claims 1 to 3: the straight line with a wind change at 20 s (section 4.1)."""
     out: list[Claim] = []
     # -- 1: no compensation -> erroneous trajectory (fig. 5)
     nom = r.run("paper_straight_line", controller__adaptive=False)
     ada = r.run("paper_straight_line", controller__adaptive=True)
     sn, sa = r.series("paper_straight_line", nom), r.series("paper_straight_line", ada)
-    e_before, e_after = _pos_error(_window(sn, 15, 20)).mean(), _pos_error(_window(sn, 35, 40.01)).mean()
+    e_before, e_after = position_error(window(sn, 15, 20)).mean(), position_error(window(sn, 35, 40.01)).mean()
     pred_before, pred_after = math.hypot(2.5, -2.0) / K_P, math.hypot(-3.0, 2.0) / K_P
     ok = abs(e_before / pred_before - 1) < 0.1 and abs(e_after / pred_after - 1) < 0.1 and ada.final_pos_error < 0.1
     out.append(Claim(1, "4, fig. 5", "Wind without compensation gives an erroneous trajectory.",
@@ -99,7 +106,7 @@ def claims(r: Results) -> list[Claim]:
                      REPRODUCED if ok else PARTLY,
                      "both below 0.05 m/s (2 % of |W_o|)" if ok else "not below 0.05 m/s at both times"))
     # -- 3: heading not zero, so as to compensate crosswind (fig. 7)
-    psi_b, psi_a = _window(sa, 15, 20)["plant.psi"].mean(), _window(sa, 35, 40.01)["plant.psi"].mean()
+    psi_b, psi_a = window(sa, 15, 20)["plant.psi"].mean(), window(sa, 35, 40.01)["plant.psi"].mean()
     crab_b, crab_a = math.atan2(2.0, V - 2.5), math.atan2(-2.0, V + 3.0)  # v_a (cos, sin) psi = (V - w_x, -w_y)
     ok = abs(psi_b - crab_b) < 0.01 and abs(psi_a - crab_a) < 0.01
     out.append(Claim(3, "4.1, fig. 7", "The heading is not zero: the vehicle crabs to compensate the crosswind.",
@@ -108,6 +115,12 @@ def claims(r: Results) -> list[Claim]:
                      REPRODUCED if ok else PARTLY,
                      "within 0.01 rad of the crab angle that cancels the wind" if ok else
                      "more than 0.01 rad from the crab angle"))
+    return out
+
+
+def _sinusoid_claims(r: Results) -> list[Claim]:
+    """Claims 4 to 7: the sinusoid under time-varying wind (section 4.2)."""
+    out: list[Claim] = []
     # -- 4: adaptive alone degraded by time-varying wind (fig. 9)
     st = r.run("paper_sinusoid", wind__a_x=0.0, controller__sliding=False)
     va = r.run("paper_sinusoid", wind__a_x=1.0, controller__sliding=False)
@@ -143,7 +156,7 @@ def claims(r: Results) -> list[Claim]:
     # -- 7: heading rate within its bound (fig. 11)
     gamma = 1.0 / EPS
     e_r = sm.max_heading_rate_error
-    after = _window(r.series("paper_sinusoid", sm), 1.0, 1e9)
+    after = window(r.series("paper_sinusoid", sm), 1.0, 1e9)
     e_r_late = float(np.abs(after["controller.e_r"]).max())
     out.append(Claim(7, "4.2, fig. 11", "The heading rate stays within the saturation limit gamma "
                      "(assumption A2: |r - psi_d'| bounded by gamma).",
@@ -152,7 +165,11 @@ def claims(r: Results) -> list[Claim]:
                      REPRODUCED if e_r <= gamma else PARTLY if e_r_late <= gamma else NOT,
                      "the paper gives no gamma; the bounded heading loop z = eps e2 + tanh(e1) -> 0 implies "
                      "|e2| <= 1/eps, taken as gamma"))
-    # -- 8: wind up to 40 % of the speed (section 5)
+    return out
+
+
+def _robustness_claim(r: Results) -> Claim:
+    """Claim 8: wind up to 40 % of the speed (section 5)."""
     rw = r.runs["robustness_wind"]
     cell = rw[(rw["controller.K_s_x"] == 2.0) & (rw["controller.Lambda_x"] == 0.5)].copy()
     cell["frac"] = np.hypot(cell["wind.w0_x"], cell["wind.w0_y"]) / V
@@ -163,130 +180,29 @@ def claims(r: Results) -> list[Claim]:
     failing = cell.frac[~cell.holds]
     max_ok = float(cell.frac[cell.frac < failing.min()].max()) if len(failing) else float(cell.frac.max())
     verdict = REPRODUCED if within.holds.all() else NOT
-    out.append(Claim(8, "5", "Tracking holds under static/varying wind up to 40 % of the vehicle's speed.",
-                     f"K_s = 2, Lambda = 0.5, sinusoid with a = (1, 1) m/s: worst RMS error after 5 s "
-                     f"{worst:.3f} m for static wind up to 40 % of V (crosswind and headwind, "
-                     f"{len(within)} runs); tracking (RMS < 0.5 m) holds up to {max_ok:.0%} of V"
-                     + (f"; worst beyond 40 %: {beyond.rms_pos_error_ss.max():.3f} m" if len(beyond) else ""),
-                     verdict, "holds means RMS position error after 5 s below 0.5 m in every run (a run that did "
-                     "not complete does not hold)"))
-    # -- 9: sign chatters, tanh does not (Remark 1)
+    return Claim(8, "5", "Tracking holds under static/varying wind up to 40 % of the vehicle's speed.",
+                 f"K_s = 2, Lambda = 0.5, sinusoid with a = (1, 1) m/s: worst RMS error after 5 s "
+                 f"{worst:.3f} m for static wind up to 40 % of V (crosswind and headwind, "
+                 f"{len(within)} runs); tracking (RMS < 0.5 m) holds up to {max_ok:.0%} of V"
+                 + (f"; worst beyond 40 %: {beyond.rms_pos_error_ss.max():.3f} m" if len(beyond) else ""),
+                 verdict, "holds means RMS position error after 5 s below 0.5 m in every run (a run that did "
+                 "not complete does not hold)")
+
+
+def _chattering_claim(r: Results) -> Claim:
+    """Claim 9: sign chatters, tanh does not (Remark 1)."""
     sg = r.run("paper_sign_vs_tanh", controller__phi=0.0)
     th = r.run("paper_sign_vs_tanh", controller__phi=0.2)
     tv = sg.tau_total_variation_rate / th.tau_total_variation_rate
-    out.append(Claim(9, "3, Remark 1", "sign() in the sliding term chatters; tanh(S/phi) removes it.",
-                     f"total variation of tau_psi: {sg.tau_total_variation_rate:.1f} N.m/s with sign vs "
-                     f"{th.tau_total_variation_rate:.2f} N.m/s with tanh (phi = 0.2 m), x{tv:.0f}; RMS error "
-                     f"{sg.rms_pos_error_ss:.3f} vs {th.rms_pos_error_ss:.3f} m",
-                     REPRODUCED if tv > 3 else PARTLY if tv > 1.5 else NOT,
-                     "chattering measured at every controller sample (10 ms); reproduced above a factor 3"))
-    return out
+    return Claim(9, "3, Remark 1", "sign() in the sliding term chatters; tanh(S/phi) removes it.",
+                 f"total variation of tau_psi: {sg.tau_total_variation_rate:.1f} N.m/s with sign vs "
+                 f"{th.tau_total_variation_rate:.2f} N.m/s with tanh (phi = 0.2 m), x{tv:.0f}; RMS error "
+                 f"{sg.rms_pos_error_ss:.3f} vs {th.rms_pos_error_ss:.3f} m",
+                 REPRODUCED if tv > 3 else PARTLY if tv > 1.5 else NOT,
+                 "chattering measured at every controller sample (10 ms); reproduced above a factor 3")
 
 
-# ----------------------------------------------------------------------------- figures
-
-def _fig(rows: int, cols: int, height: float = 3.0) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=(5.2 * cols, height * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False))
-    for ax in axes.flat:
-        ax.grid(alpha=0.3)
-    return fig, axes
-
-
-def _wind_fig(df: pd.DataFrame, title: str) -> Figure:
-    fig, ax = _fig(1, 2)
-    for a, axis in zip(ax[0], ("x", "y")):
-        a.plot(df.time, df[f"wind.wind_{axis}"], color="0.3", lw=1, label=f"w_{axis}")
-        a.plot(df.time, df[f"wind.static_{axis}"], color="0.6", ls=":", lw=1, label="static part")
-        a.plot(df.time, df[f"controller.w_hat_{axis}"], color="tab:orange", ls="--", label=f"w_hat_{axis}")
-        a.set(xlabel="time [s]", ylabel="wind [m/s]", title=f"{axis} axis")
-        a.legend(fontsize=8)
-    fig.suptitle(title)
-    return fig
-
-
-def _heading_inputs_fig(df: pd.DataFrame, title: str) -> Figure:
-    fig, ax = _fig(2, 2)
-    ax[0, 0].plot(df.time, df["plant.psi"], label="psi")
-    ax[0, 0].plot(df.time, df["controller.psi_d"], ls="--", label="psi_d")
-    ax[0, 0].set(xlabel="time [s]", ylabel="heading [rad]", title="heading")
-    ax[0, 0].legend(fontsize=8)
-    ax[0, 1].plot(df.time, df["plant.r"], label="r")
-    if "controller.e_r" in df:
-        ax[0, 1].plot(df.time, df["controller.e_r"], ls="--", label="r - psi_d'")
-    for s in (1, -1):
-        ax[0, 1].axhline(s / EPS, color="tab:red", ls=":", lw=1)
-    ax[0, 1].set(xlabel="time [s]", ylabel="rate [rad/s]", title="heading rate, bound gamma = 1/eps dotted")
-    ax[0, 1].legend(fontsize=8)
-    ax[1, 0].plot(df.time, df["controller.v_q"])
-    ax[1, 0].set(xlabel="time [s]", ylabel="v_q [m/s]", title="speed command")
-    ax[1, 1].plot(df.time, df["controller.tau_psi"])
-    ax[1, 1].set(xlabel="time [s]", ylabel="tau_psi [N.m]", title="yaw torque")
-    fig.suptitle(title)
-    return fig
-
-
-def _plane_fig(series: dict[str, pd.DataFrame], title: str) -> Figure:
-    fig, ax = _fig(1, 2)
-    first = next(iter(series.values()))
-    ax[0, 0].plot(first["reference.x_d"], first["reference.y_d"], color="k", ls="--", lw=1, label="reference")
-    for label, df in series.items():
-        ax[0, 0].plot(df["plant.x"], df["plant.y"], label=label)
-        ax[0, 1].plot(df.time, _pos_error(df), label=label)
-    ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="trajectory (y stretched)")
-    ax[0, 1].set(xlabel="time [s]", ylabel="|zeta - zeta_d| [m]", title="tracking error")
-    for a in ax[0]:
-        a.legend(fontsize=8)
-    fig.suptitle(title)
-    return fig
-
-
-def _chatter_fig(sg: pd.DataFrame, th: pd.DataFrame) -> Figure:
-    fig, ax = _fig(1, 2)
-    for a, (label, df) in zip(ax[0], (("sign (phi = 0)", sg), ("tanh (phi = 0.2 m)", th))):
-        w = _window(df, 30, 35)
-        a.plot(w.time, w["controller.tau_psi"], lw=0.8)
-        a.set(xlabel="time [s]", ylabel="tau_psi [N.m]", title=label)
-    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s)")
-    return fig
-
-
-def _robustness_fig(rw: pd.DataFrame) -> Figure:
-    done = rw[(rw.status == "completed") & (rw["controller.Lambda_x"] == 0.5)].copy()
-    done["frac"] = np.hypot(done["wind.w0_x"], done["wind.w0_y"]) / V
-    done["dir"] = np.where(done["wind.w0_x"] < 0, "headwind", "crosswind")
-    fig, ax = _fig(2, 2, 3.2)
-    for j, direction in enumerate(("crosswind", "headwind")):
-        part = done[(done.dir == direction) | (done.frac == 0)]
-        for i, metric, label in ((0, "rms_pos_error_ss", "RMS position error after 5 s [m]"),
-                                 (1, "rms_west_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
-            grid = part.pivot_table(index="controller.K_s_x", columns="frac", values=metric)
-            im = ax[i, j].imshow(grid.to_numpy(), aspect="auto", origin="lower", cmap="viridis",
-                                 extent=(-0.05, grid.columns.max() + 0.05, -0.5, len(grid.index) - 0.5))
-            ax[i, j].set_yticks(range(len(grid.index)), [f"{k:g}" for k in grid.index])
-            ax[i, j].axvline(0.4, color="w", ls="--", lw=1)
-            ax[i, j].set(xlabel="static wind / V", ylabel="K_s [m/s]", title=f"{direction}: {label}")
-            fig.colorbar(im, ax=ax[i, j])
-    fig.suptitle("Robustness (Lambda = 0.5, sinusoid with a = (1, 1) m/s); dashed: 40 % of V")
-    return fig
-
-
-def _gust_fig(rg: pd.DataFrame) -> Figure:
-    done = rg[rg.status == "completed"]
-    fig, ax = _fig(1, 2)
-    for ks, part in done.groupby("controller.K_s_x"):
-        part = part.sort_values("wind.gust_y")
-        ax[0, 0].plot(part["wind.gust_y"], part["max_pos_error_ss"], marker="o", label=f"K_s = {ks:g}")
-        ax[0, 1].plot(part["wind.gust_y"], part["settling_time"], marker="o", label=f"K_s = {ks:g}")
-    ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
-    ax[0, 1].set(xlabel="gust amplitude [m/s]", ylabel="settling time [s]", title="back within 0.2 m after the gust")
-    for a in ax[0]:
-        a.legend(fontsize=8)
-    fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
-    return fig
-
-
-def _figures(r: Results) -> list:
+def _figures(r: Results) -> list[Block]:
     sl = {a: r.series("paper_straight_line", r.run("paper_straight_line", controller__adaptive=a))
           for a in (False, True)}
     sin = {k: r.series("paper_sinusoid", r.run("paper_sinusoid", wind__a_x=1.0, controller__sliding=k))
@@ -295,31 +211,32 @@ def _figures(r: Results) -> list:
     th = r.series("paper_sign_vs_tanh", r.run("paper_sign_vs_tanh", controller__phi=0.2))
     figs = [
         ("fig5_8", "Figs. 5 and 8: straight line, no compensation against adaptive",
-         _plane_fig({"no compensation": sl[False], "adaptive": sl[True]}, "Straight line (figs. 5, 8)")),
-        ("fig6", "Fig. 6: wind and its estimate, straight line, adaptive", _wind_fig(sl[True], "Fig. 6")),
-        ("fig7", "Fig. 7: heading and inputs, straight line, adaptive", _heading_inputs_fig(sl[True], "Fig. 7")),
-        ("fig9", "Fig. 9: wind and its estimate, sinusoid, adaptive only", _wind_fig(sin[False], "Fig. 9")),
+         plane_figure({"no compensation": sl[False], "adaptive": sl[True]}, "Straight line (figs. 5, 8)")),
+        ("fig6", "Fig. 6: wind and its estimate, straight line, adaptive", wind_figure(sl[True], "Fig. 6")),
+        ("fig7", "Fig. 7: heading and inputs, straight line, adaptive",
+         heading_inputs_figure(sl[True], "Fig. 7", 1.0 / EPS)),
+        ("fig9", "Fig. 9: wind and its estimate, sinusoid, adaptive only", wind_figure(sin[False], "Fig. 9")),
         ("fig10", "Fig. 10: wind and its estimate, sinusoid, adaptive + sliding mode",
-         _wind_fig(sin[True], "Fig. 10")),
+         wind_figure(sin[True], "Fig. 10")),
         ("fig11", "Fig. 11: heading and inputs, sinusoid, adaptive + sliding mode",
-         _heading_inputs_fig(sin[True], "Fig. 11")),
+         heading_inputs_figure(sin[True], "Fig. 11", 1.0 / EPS)),
         ("fig12", "Fig. 12: sinusoid tracking, adaptive only against adaptive + sliding mode",
-         _plane_fig({"adaptive": sin[False], "adaptive + sliding": sin[True]}, "Sinusoid (fig. 12)")),
-        ("remark1", "Remark 1: chattering with sign, none with tanh", _chatter_fig(sg, th)),
-        ("robustness_wind", "Robustness map: static wind against K_s", _robustness_fig(r.runs["robustness_wind"])),
-        ("robustness_gust", "Robustness: gusts against K_s", _gust_fig(r.runs["robustness_gust"])),
+         plane_figure({"adaptive": sin[False], "adaptive + sliding": sin[True]}, "Sinusoid (fig. 12)")),
+        ("remark1", "Remark 1: chattering with sign, none with tanh", chatter_figure(sg, th)),
+        ("robustness_wind", "Robustness map: static wind against K_s", robustness_figure(r.runs["robustness_wind"], V)),
+        ("robustness_gust", "Robustness: gusts against K_s", gust_figure(r.runs["robustness_gust"])),
     ]
     blocks = []
     for name, caption, fig in figs:
-        blocks += [Heading(3, caption), Image(_png(fig), f"{name}.png", caption)]
+        blocks += [Heading(3, caption), Image(figure_png(fig), f"{name}.png", caption)]
     return blocks
 
 
-def _accuracy_blocks(results_dir: Path) -> list:
+def _accuracy_blocks(results_dir: Path) -> list[Block]:
     """How much of what is seen is the co-simulation: the step-size study against the
     monolithic reference (`make accuracy`), when its results are there."""
     study = Path(results_dir) / "step_size_study"
-    blocks: list = [Heading(2, "How much of it is the co-simulation?")]
+    blocks: list[Block] = [Heading(2, "How much of it is the co-simulation?")]
     if not (study / "runs.parquet").exists():
         return blocks + [Para("No step-size study in the results: `make accuracy` runs it.")]
     from .accuracy import observed_orders, step_errors

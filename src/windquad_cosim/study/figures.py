@@ -1,0 +1,307 @@
+"""The figures of the study reports, drawn on matplotlib Figure objects (never
+through pyplot); document.figure_png turns one into an Image block.
+
+The campaign report's: every main metric against a swept parameter, and the
+time series of one run (trajectory, tracking error, wind and its estimate,
+heading, heading rate, v_q and tau_psi; MODEL.md section 5). The reproduction's:
+the paper's figures 5 to 12, Remark 1 and the robustness maps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
+
+from ..campaign.metrics import wrap
+from .document import DPI, fmt, is_missing
+
+# ----------------------------------------------------------------------------- series
+
+def window(df: pd.DataFrame, t0: float, t1: float) -> pd.DataFrame:
+    """The rows with t0 <= time < t1."""
+    return df[(df.time >= t0) & (df.time < t1)]
+
+
+def position_error(df: pd.DataFrame) -> np.ndarray:
+    """|zeta - zeta_d| at every row."""
+    return np.hypot(df["plant.x"] - df["reference.x_d"], df["plant.y"] - df["reference.y_d"]).to_numpy()
+
+
+# ----------------------------------------------------------------------------- campaign report
+
+def is_categorical(s: pd.Series) -> bool:
+    """Whether a parameter column is drawn as categories (booleans, words) rather than on an axis."""
+    if pd.api.types.is_bool_dtype(s):
+        return True
+    if pd.api.types.is_numeric_dtype(s):
+        return False
+    values = s.dropna()
+    if values.map(lambda v: isinstance(v, (bool, np.bool_))).any():
+        return True
+    return pd.to_numeric(values, errors="coerce").isna().any()
+
+
+# tick labels without a separate offset or power-of-ten text (it would collide with titles)
+COMPACT = FuncFormatter(lambda v, _pos: "0" if v == 0 else f"{v:.4g}")
+
+
+def _no_data(ax, text: str = "no data") -> None:
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.5")
+
+
+def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: dict[str, str]) -> Figure:
+    """One panel per metric against param (completed runs); titles: the panel title of each metric."""
+    ncols = min(4, len(metrics))
+    nrows = math.ceil(len(metrics) / ncols)
+    height = 2.7 * nrows + 0.6
+    fig = Figure(figsize=(3.3 * ncols, height), dpi=DPI)
+    fig.subplots_adjust(left=0.06, right=0.985, bottom=0.5 / height, top=1 - 0.55 / height,
+                        hspace=0.55, wspace=0.28)
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    s = done[param]
+    keep = ~s.map(is_missing)
+    s = s[keep]
+    categorical = is_categorical(s)
+    if categorical:
+        cats = sorted(s.unique(), key=lambda v: (str(type(v)), v if isinstance(v, (int, float, bool, np.bool_))
+                                                 else str(v)))
+        pos = {c: i for i, c in enumerate(cats)}
+        x = s.map(pos).to_numpy(dtype=float)
+        # spread points of one category (replicates, other swept keys) a little apart;
+        # a fixed seed, so the same results give the same figure
+        x_plot = x + np.random.default_rng(0).uniform(-0.15, 0.15, len(x))
+    else:
+        x = pd.to_numeric(s).to_numpy(dtype=float)
+        x_plot = x
+    repeated = len(np.unique(x)) < len(x)
+    log_x = (not categorical and len(x) and np.all(x > 0) and x.max() / x.min() >= 100)
+    for ax, metric in zip(axes, metrics):
+        y = pd.to_numeric(done.loc[keep, metric], errors="coerce").to_numpy(dtype=float)
+        ok = np.isfinite(y)
+        ax.set_title(titles.get(metric, metric), fontsize=9)
+        ax.tick_params(labelsize=8)
+        ax.yaxis.set_major_formatter(COMPACT)
+        ax.grid(True, alpha=0.3)
+        if not ok.any():
+            _no_data(ax)
+        else:
+            ax.scatter(x_plot[ok], y[ok], s=20, alpha=0.65, color="C0", edgecolors="none")
+            if repeated:  # median per value when values repeat (grids, replicates)
+                med = pd.Series(y[ok]).groupby(x[ok]).median()
+                if categorical:
+                    ax.hlines(med.to_numpy(), med.index - 0.25, med.index + 0.25, color="C1", lw=1.5)
+                else:
+                    ax.plot(med.index, med.to_numpy(), color="C1", lw=1.2, alpha=0.9)
+        if categorical:
+            ax.set_xticks(range(len(cats)), [fmt(c) for c in cats])
+            ax.set_xlim(-0.5, len(cats) - 0.5)
+        elif log_x:
+            ax.set_xscale("log")
+        ax.set_xlabel(param, fontsize=8)
+    for ax in axes[len(metrics):]:
+        ax.set_visible(False)
+    note = ", orange: median per value" if repeated else ""
+    fig.suptitle(f"Metrics against {param} ({len(s)} completed runs{note})", fontsize=11)
+    return fig
+
+
+def _series(df: pd.DataFrame, name: str) -> np.ndarray | None:
+    return df[name].to_numpy(dtype=float) if name in df.columns else None
+
+
+def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel: str, title: str) -> None:
+    ax.set_title(title, fontsize=9)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.set_xlabel("time [s]", fontsize=8)
+    ax.tick_params(labelsize=8)
+    ax.yaxis.set_major_formatter(COMPACT)
+    ax.grid(True, alpha=0.3)
+    drawn = [(v, label, kw) for v, label, kw in lines if v is not None]
+    if not drawn:
+        _no_data(ax, "not recorded")
+        return
+    absent = [label for v, label, _ in lines if v is None]
+    if absent:
+        ax.set_title(f"{title} ({', '.join(absent)}: not recorded)", fontsize=9)
+    for v, label, kw in drawn:
+        ax.plot(t, v, label=label, lw=1.1, **kw)
+    ax.legend(fontsize=7, loc="best")
+
+
+def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
+    """The time series of one run; a series not recorded is said so in its panel."""
+    fig = Figure(figsize=(11, 15), dpi=DPI)
+    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.07, right=0.985, bottom=0.035,
+                          top=0.925, hspace=0.42, wspace=0.2)
+    t = df["time"].to_numpy(dtype=float)
+    x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
+
+    ax = fig.add_subplot(gs[0, :])
+    ax.set_title("trajectory in the plane", fontsize=9)
+    ax.set_xlabel("x (east) [m]", fontsize=8)
+    ax.set_ylabel("y (north) [m]", fontsize=8)
+    ax.tick_params(labelsize=8)
+    ax.grid(True, alpha=0.3)
+    if xd is not None and yd is not None:
+        ax.plot(xd, yd, "--", color="0.35", lw=1.2, label="reference (x_d, y_d)")
+    if x is not None and y is not None:
+        ax.plot(x, y, color="C0", lw=1.2, label="quadrotor (x, y)")
+        ax.plot(x[:1], y[:1], "o", color="C0", ms=4, label="start")
+    if ax.lines:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=7, loc="best")
+    else:
+        _no_data(ax, "not recorded")
+
+    ax = fig.add_subplot(gs[1, 0])
+    e = np.hypot(x - xd, y - yd) if all(v is not None for v in (x, y, xd, yd)) else None
+    _plot_lines(ax, t, [(e, "|zeta - zeta_d|", {"color": "C3"})], "position error [m]", "tracking error")
+
+    ax = fig.add_subplot(gs[1, 1])
+    lines = [(_series(df, "plant.r"), "r", {"color": "C2"})]
+    if "controller.e_r" in df.columns:  # recorded by newer controllers: the paper's bounded psi_2 (A2)
+        lines.append((_series(df, "controller.e_r"), "e_r = r - psi_d'", {"color": "C5", "ls": "--"}))
+    _plot_lines(ax, t, lines, "heading rate [rad/s]", "heading rate r")
+
+    for col, axis in enumerate("xy"):
+        ax = fig.add_subplot(gs[2, col])
+        _plot_lines(ax, t, [(_series(df, f"wind.wind_{axis}"), f"wind_{axis}", {"color": "0.3"}),
+                            (_series(df, f"controller.w_hat_{axis}"), f"estimate w_hat_{axis}",
+                             {"color": "C1", "ls": "--"})],
+                    "wind [m/s]", f"wind and its estimate, {axis} axis")
+
+    psi, psi_d = _series(df, "plant.psi"), _series(df, "controller.psi_d")
+    ax = fig.add_subplot(gs[3, 0])
+    _plot_lines(ax, t, [(psi, "psi", {"color": "C0"}), (psi_d, "psi_d (command)", {"color": "C1", "ls": "--"})],
+                "heading [rad]", "heading and its command (as recorded)")
+    ax = fig.add_subplot(gs[3, 1])
+    err = wrap(psi - psi_d) if psi is not None and psi_d is not None else None
+    _plot_lines(ax, t, [(err, "wrap(psi - psi_d)", {"color": "C4"})], "heading error [rad]",
+                "heading error, wrapped to (-pi, pi]")
+
+    ax = fig.add_subplot(gs[4, 0])
+    _plot_lines(ax, t, [(_series(df, "controller.v_q"), "v_q", {"color": "C0"})], "v_q [m/s]",
+                "speed command v_q")
+    ax = fig.add_subplot(gs[4, 1])
+    tau = _series(df, "controller.tau_psi")
+    _plot_lines(ax, t, [(tau, "tau_psi", {"color": "C0"})], "tau_psi [N.m]", "yaw torque tau_psi")
+    if tau is not None and tau_max is not None and math.isfinite(tau_max):
+        for sign in (1, -1):
+            ax.axhline(sign * tau_max, color="C3", lw=0.8, ls=":",
+                       label=f"\u00b1tau_max = {tau_max:g}{tau_max_note}" if sign > 0 else None)
+        ax.legend(fontsize=7, loc="best")
+
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+# ----------------------------------------------------------------------------- the paper's figures
+
+def _paper_grid(rows: int, cols: int, height: float = 3.0) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(5.2 * cols, height * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False))
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    return fig, axes
+
+
+def wind_figure(df: pd.DataFrame, title: str) -> Figure:
+    """Wind, its static part and the estimate, per axis (figs. 6, 9, 10)."""
+    fig, ax = _paper_grid(1, 2)
+    for a, axis in zip(ax[0], ("x", "y")):
+        a.plot(df.time, df[f"wind.wind_{axis}"], color="0.3", lw=1, label=f"w_{axis}")
+        a.plot(df.time, df[f"wind.static_{axis}"], color="0.6", ls=":", lw=1, label="static part")
+        a.plot(df.time, df[f"controller.w_hat_{axis}"], color="tab:orange", ls="--", label=f"w_hat_{axis}")
+        a.set(xlabel="time [s]", ylabel="wind [m/s]", title=f"{axis} axis")
+        a.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def heading_inputs_figure(df: pd.DataFrame, title: str, gamma: float) -> Figure:
+    """Heading, heading rate against the bound gamma, v_q and tau_psi (figs. 7, 11)."""
+    fig, ax = _paper_grid(2, 2)
+    ax[0, 0].plot(df.time, df["plant.psi"], label="psi")
+    ax[0, 0].plot(df.time, df["controller.psi_d"], ls="--", label="psi_d")
+    ax[0, 0].set(xlabel="time [s]", ylabel="heading [rad]", title="heading")
+    ax[0, 0].legend(fontsize=8)
+    ax[0, 1].plot(df.time, df["plant.r"], label="r")
+    if "controller.e_r" in df:
+        ax[0, 1].plot(df.time, df["controller.e_r"], ls="--", label="r - psi_d'")
+    for s in (1, -1):
+        ax[0, 1].axhline(s * gamma, color="tab:red", ls=":", lw=1)
+    ax[0, 1].set(xlabel="time [s]", ylabel="rate [rad/s]", title="heading rate, bound gamma = 1/eps dotted")
+    ax[0, 1].legend(fontsize=8)
+    ax[1, 0].plot(df.time, df["controller.v_q"])
+    ax[1, 0].set(xlabel="time [s]", ylabel="v_q [m/s]", title="speed command")
+    ax[1, 1].plot(df.time, df["controller.tau_psi"])
+    ax[1, 1].set(xlabel="time [s]", ylabel="tau_psi [N.m]", title="yaw torque")
+    fig.suptitle(title)
+    return fig
+
+
+def plane_figure(series: dict[str, pd.DataFrame], title: str) -> Figure:
+    """Trajectories against the reference and their tracking errors (figs. 5, 8, 12)."""
+    fig, ax = _paper_grid(1, 2)
+    first = next(iter(series.values()))
+    ax[0, 0].plot(first["reference.x_d"], first["reference.y_d"], color="k", ls="--", lw=1, label="reference")
+    for label, df in series.items():
+        ax[0, 0].plot(df["plant.x"], df["plant.y"], label=label)
+        ax[0, 1].plot(df.time, position_error(df), label=label)
+    ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="trajectory (y stretched)")
+    ax[0, 1].set(xlabel="time [s]", ylabel="|zeta - zeta_d| [m]", title="tracking error")
+    for a in ax[0]:
+        a.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def chatter_figure(sg: pd.DataFrame, th: pd.DataFrame) -> Figure:
+    """tau_psi with sign() against tanh() in the sliding term (Remark 1)."""
+    fig, ax = _paper_grid(1, 2)
+    for a, (label, df) in zip(ax[0], (("sign (phi = 0)", sg), ("tanh (phi = 0.2 m)", th))):
+        w = window(df, 30, 35)
+        a.plot(w.time, w["controller.tau_psi"], lw=0.8)
+        a.set(xlabel="time [s]", ylabel="tau_psi [N.m]", title=label)
+    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s)")
+    return fig
+
+
+def robustness_figure(rw: pd.DataFrame, speed: float) -> Figure:
+    """Maps of the errors over static wind (as a fraction of speed) and K_s."""
+    done = rw[(rw.status == "completed") & (rw["controller.Lambda_x"] == 0.5)].copy()
+    done["frac"] = np.hypot(done["wind.w0_x"], done["wind.w0_y"]) / speed
+    done["dir"] = np.where(done["wind.w0_x"] < 0, "headwind", "crosswind")
+    fig, ax = _paper_grid(2, 2, 3.2)
+    for j, direction in enumerate(("crosswind", "headwind")):
+        part = done[(done.dir == direction) | (done.frac == 0)]
+        for i, metric, label in ((0, "rms_pos_error_ss", "RMS position error after 5 s [m]"),
+                                 (1, "rms_west_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
+            grid = part.pivot_table(index="controller.K_s_x", columns="frac", values=metric)
+            im = ax[i, j].imshow(grid.to_numpy(), aspect="auto", origin="lower", cmap="viridis",
+                                 extent=(-0.05, grid.columns.max() + 0.05, -0.5, len(grid.index) - 0.5))
+            ax[i, j].set_yticks(range(len(grid.index)), [f"{k:g}" for k in grid.index])
+            ax[i, j].axvline(0.4, color="w", ls="--", lw=1)
+            ax[i, j].set(xlabel="static wind / V", ylabel="K_s [m/s]", title=f"{direction}: {label}")
+            fig.colorbar(im, ax=ax[i, j])
+    fig.suptitle("Robustness (Lambda = 0.5, sinusoid with a = (1, 1) m/s); dashed: 40 % of V")
+    return fig
+
+
+def gust_figure(rg: pd.DataFrame) -> Figure:
+    """Peak error and settling time against the gust amplitude, per K_s."""
+    done = rg[rg.status == "completed"]
+    fig, ax = _paper_grid(1, 2)
+    for ks, part in done.groupby("controller.K_s_x"):
+        part = part.sort_values("wind.gust_y")
+        ax[0, 0].plot(part["wind.gust_y"], part["max_pos_error_ss"], marker="o", label=f"K_s = {ks:g}")
+        ax[0, 1].plot(part["wind.gust_y"], part["settling_time"], marker="o", label=f"K_s = {ks:g}")
+    ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
+    ax[0, 1].set(xlabel="gust amplitude [m/s]", ylabel="settling time [s]", title="back within 0.2 m after the gust")
+    for a in ax[0]:
+        a.legend(fontsize=8)
+    fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
+    return fig
