@@ -62,6 +62,15 @@ def value_problem(where: str, var, value) -> str | None:
 def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
     """Return (problems, unpacked FMUs by component); problems is empty when the system can run."""
     problems: list[str] = []
+    fmus = _unpacked(spec, problems)
+    driven = _check_connections(spec, fmus, problems)
+    _check_values(spec, fmus, driven, problems)
+    _check_record(spec, fmus, problems)
+    return problems + _master_problems(spec), fmus
+
+
+def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
+    """The components' FMUs that can be used; the others are problems."""
     fmus: dict[str, UnpackedFmu] = {}
     for name, comp in spec.components.items():
         try:
@@ -82,26 +91,29 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
                 or comp.step_multiple < 1:
             problems.append(f"component '{name}': step_multiple must be a positive integer, "
                             f"got {comp.step_multiple!r}")
-            comp_ok = False
-        else:
-            comp_ok = True
-        if comp_ok:
-            fmus[name] = fmu
+            continue
+        fmus[name] = fmu
+    return fmus
 
-    def lookup(endpoint, role: str):
-        if endpoint.component not in spec.components:
-            problems.append(f"{role} {endpoint}: no component '{endpoint.component}'"
-                            + _suggest(endpoint.component, spec.components))
-            return None
-        fmu = fmus.get(endpoint.component)
-        if fmu is None:
-            return None  # already reported
-        var = fmu.variables.get(endpoint.variable)
-        if var is None:
-            problems.append(f"{role} {endpoint}: component '{endpoint.component}' ({fmu.path.name}) has no "
-                            f"variable '{endpoint.variable}'" + _suggest(endpoint.variable, fmu.variables))
-        return var
 
+def _lookup(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint, role: str, problems: list[str]):
+    """The endpoint's variable, or None (a problem, unless its component is already one)."""
+    if endpoint.component not in spec.components:
+        problems.append(f"{role} {endpoint}: no component '{endpoint.component}'"
+                        + _suggest(endpoint.component, spec.components))
+        return None
+    fmu = fmus.get(endpoint.component)
+    if fmu is None:
+        return None  # already reported
+    var = fmu.variables.get(endpoint.variable)
+    if var is None:
+        problems.append(f"{role} {endpoint}: component '{endpoint.component}' ({fmu.path.name}) has no "
+                        f"variable '{endpoint.variable}'" + _suggest(endpoint.variable, fmu.variables))
+    return var
+
+
+def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str]) -> dict:
+    """Check every connection; return the driven inputs, (component, variable) -> source."""
     driven: dict[tuple[str, str], str] = {}
     for conn in spec.connections:
         key = (conn.target.component, conn.target.variable)
@@ -109,8 +121,8 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
             problems.append(f"input {conn.target} is driven twice: by {driven[key]} and by {conn.source}")
         else:
             driven[key] = str(conn.source)
-        src = lookup(conn.source, "connection")
-        dst = lookup(conn.target, "connection")
+        src = _lookup(spec, fmus, conn.source, "connection", problems)
+        dst = _lookup(spec, fmus, conn.target, "connection", problems)
         if src is None or dst is None:
             continue
         if src.causality != "output":
@@ -126,7 +138,11 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
         if src.unit and dst.unit and src.unit != dst.unit:
             problems.append(f"connection {conn}: unit '{src.unit}' of {conn.source} does not match "
                             f"'{dst.unit}' of {conn.target}")
+    return driven
 
+
+def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
+    """Every value given names a parameter or undriven input and fits it; every input gets a value."""
     for name, comp in spec.components.items():
         fmu = fmus.get(name)
         if fmu is None:
@@ -154,19 +170,25 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
                 problems.append(f"input {name}.{var.name} is neither connected nor given a value "
                                 f"(connect it, or set it under [components.{name}.parameters])")
 
+
+def _check_record(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str]) -> None:
     for endpoint in spec.record:
         fmu = fmus.get(endpoint.component)
         if endpoint.optional and fmu is not None and endpoint.variable not in fmu.variables:
             continue  # "comp.var?": recorded when the FMU has it (alternative controllers)
-        lookup(endpoint, "recorded variable")
+        _lookup(spec, fmus, endpoint, "recorded variable", problems)
 
+
+def _master_problems(spec: SystemSpec) -> list[str]:
+    """The master settings: numbers first (nothing else is checked without them), then the time grid."""
     m = spec.master
     numbers = {"step": m.step, "stop_time": m.stop_time, "start_time": m.start_time,
                "divergence_limit": m.divergence_limit}
     bad = [f"master.{k} must be a number, got {v!r}" for k, v in numbers.items()
            if isinstance(v, bool) or not isinstance(v, (int, float))]
     if bad:
-        return problems + bad, fmus
+        return bad
+    problems: list[str] = []
     if not m.step > 0:
         problems.append(f"master.step must be positive, got {m.step!r}")
     if not m.divergence_limit > 0:
@@ -197,7 +219,7 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
         if missing or unknown or len(set(m.order)) != len(m.order):
             problems.append(f"master.order {m.order} must name every component exactly once "
                             f"(missing {sorted(missing)}, unknown {unknown})")
-    return problems, fmus
+    return problems
 
 
 def checked(spec: SystemSpec) -> dict[str, UnpackedFmu]:
