@@ -222,27 +222,72 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
     listing every problem before anything runs."""
     path = Path(path)
     data = read_toml(path)
+    _resolve_design_fmus(data, path)
     problems: list[str] = []
-    design_values = data.get("design", {}).get("values", {}) if isinstance(data.get("design"), dict) else {}
-    for key, vals in (design_values.items() if isinstance(design_values, dict) else ()):
-        if key.endswith(".fmu") and isinstance(vals, list):  # FMU paths are relative to the experiment file
-            data["design"]["values"][key] = [v if str(v).startswith("@") or Path(str(v)).is_absolute()
-                                             else str((path.parent / str(v)).resolve()) for v in vals]
     for key in overrides or {}:
         _check_key(key, data, "--set", problems)
-    if problems:
-        raise SystemDescriptionError(problems, str(path))
+    _raise(problems, path)
     overrides = {k: (str(Path(str(v)).resolve()) if k.endswith(".fmu") and not str(v).startswith("@") else v)
                  for k, v in (overrides or {}).items()}
     data = _apply(data, overrides)
-    design = data.get("design")
     campaign = data.get("campaign", {})
     name = str(campaign.get("name", path.stem))  # not system.name: experiments share their system
+    plan = _plan(data, problems)
+    settings = _metric_settings(data.get("metrics", {}), problems)
+    _raise(problems, path)
+    _check_setters(plan, data.get("metrics", {}), settings, problems)
+    _raise(problems, path)
+    collide = sorted(set(overrides) & (set(plan.swept) | set(plan.links)
+                                       | ({plan.seed_param} if plan.replicates > 1 else set())))
+    if collide:
+        raise SystemDescriptionError([f"--set {k}: the design varies {k}; set it in the design or drop the --set"
+                                      for k in collide], str(path))
+    runs = _runs(path, data, plan, problems)
+    if problems:
+        unique = list(dict.fromkeys(problems))
+        raise SystemDescriptionError(unique[:30] + ([f"... and {len(unique) - 30} more"] if len(unique) > 30 else []),
+                                     str(path))
+    return Experiment(name=name, source=path, data=data, runs=runs, swept=plan.columns(), metric_settings=settings,
+                      description=str(campaign.get("description", "")), report=dict(data.get("report", {})))
+
+
+def _raise(problems: list[str], path: Path) -> None:
+    if problems:
+        raise SystemDescriptionError(problems, str(path))
+
+
+def _resolve_design_fmus(data: dict, path: Path) -> None:
+    """FMU paths in design.values are relative to the experiment file: make them absolute."""
+    design_values = data.get("design", {}).get("values", {}) if isinstance(data.get("design"), dict) else {}
+    for key, vals in (design_values.items() if isinstance(design_values, dict) else ()):
+        if key.endswith(".fmu") and isinstance(vals, list):
+            data["design"]["values"][key] = [v if str(v).startswith("@") or Path(str(v)).is_absolute()
+                                             else str((path.parent / str(v)).resolve()) for v in vals]
+
+
+@dataclass
+class _Plan:
+    """The design expanded: its points and what each run adds to a point."""
+    points: list[dict]
+    swept: list[str]
+    links: dict[str, str]           # target -> swept source
+    replicates: int
+    seed_param: str | None
+    seed: int
+
+    def columns(self) -> list[str]:
+        """The keys a run's values hold, in order: swept, linked, then the replicate seed."""
+        return (list(self.swept) + [k for k in self.links if k not in self.swept]
+                + ([self.seed_param] if self.replicates > 1 else []))
+
+
+def _plan(data: dict, problems: list[str]) -> _Plan:
+    """Expand the design and check its keys, links, replicates and seed parameter."""
+    design = data.get("design")
     if design is None:
         points, swept = [{}], []
     else:
         points, swept = expand_design(design, problems)
-        design = design or {}
     design = design or {}
     for key in swept:
         _check_key(key, data, f"design key '{key}'", problems)
@@ -262,17 +307,23 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
                             "otherwise the replicates would be identical runs")
         else:
             _check_key(seed_param, data, "design.seed_parameter", problems)
-    metric_raw = data.get("metrics", {})
+    seed = design.get("seed", 0)
+    return _Plan(points, swept, links, replicates, seed_param, seed)
+
+
+def _metric_settings(metric_raw: dict, problems: list[str]) -> MetricSettings:
     settings = MetricSettings()
     for key, value in metric_raw.items():
         if not hasattr(settings, key):
             problems.append(f"metrics has no setting '{key}'" + _did_you_mean(key, vars(settings)))
         else:
             setattr(settings, key, value)
-    if problems:
-        raise SystemDescriptionError(problems, str(path))
+    return settings
 
-    setters = [*swept, *links, *([seed_param] if replicates > 1 and seed_param else [])]
+
+def _check_setters(plan: _Plan, metric_raw: dict, settings: MetricSettings, problems: list[str]) -> None:
+    """No key set twice by the design; every metric setting a number."""
+    setters = [*plan.swept, *plan.links, *([plan.seed_param] if plan.replicates > 1 and plan.seed_param else [])]
     twice = sorted({k for k in setters if setters.count(k) > 1})
     if twice:
         problems += [f"design: {k} is set more than once (by design.values, design.links or "
@@ -280,23 +331,21 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
     for key, value in metric_raw.items():
         if hasattr(settings, key) and (isinstance(value, bool) or not isinstance(value, (int, float))):
             problems.append(f"metrics.{key} must be a number, got {value!r}")
-    if problems:
-        raise SystemDescriptionError(problems, str(path))
-    collide = sorted(set(overrides or {}) & (set(swept) | set(links) | ({seed_param} if replicates > 1 else set())))
-    if collide:
-        raise SystemDescriptionError([f"--set {k}: the design varies {k}; set it in the design or drop the --set"
-                                      for k in collide], str(path))
-    base_seed = int(design.get("seed", 0))
+
+
+def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]:
+    """Every point x replicate as a checked Run; a run equal to an earlier one is dropped."""
+    base_seed = int(plan.seed)
     runs: list[Run] = []
     seen: dict[str, int] = {}
     counter = itertools.count()
-    for point in points:
-        for rep in range(replicates):
+    for point in plan.points:
+        for rep in range(plan.replicates):
             values = dict(point)
-            for target, source in links.items():
+            for target, source in plan.links.items():
                 values[target] = point[source]
-            if replicates > 1:
-                values[seed_param] = base_seed * 1000 + rep + 1
+            if plan.replicates > 1:
+                values[plan.seed_param] = base_seed * 1000 + rep + 1
             run_data = _apply(data, values)
             where = f"{path} run {next(counter)} ({', '.join(f'{k}={v!r}' for k, v in values.items()) or 'base'})"
             try:
@@ -317,10 +366,4 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
                             fmu_sha256=shas))
             if len(problems) > 20:
                 break
-    if problems:
-        unique = list(dict.fromkeys(problems))
-        raise SystemDescriptionError(unique[:30] + ([f"... and {len(unique) - 30} more"] if len(unique) > 30 else []),
-                                     str(path))
-    columns = list(swept) + [k for k in links if k not in swept] + ([seed_param] if replicates > 1 else [])
-    return Experiment(name=name, source=path, data=data, runs=runs, swept=columns, metric_settings=settings,
-                      description=str(campaign.get("description", "")), report=dict(data.get("report", {})))
+    return runs
