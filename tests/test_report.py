@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import json
 import re
+import sys
 
 import numpy as np
 import pandas as pd
@@ -13,7 +14,9 @@ import pytest
 from click.testing import CliRunner
 
 from windquad_cosim.campaign.metrics import METRIC_NAMES, compute_metrics
+from windquad_cosim.cli.main import run
 from windquad_cosim.cli.report import report
+from windquad_cosim.errors import StudyError
 from windquad_cosim.study.report import MAIN_METRICS, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -162,18 +165,34 @@ def test_main_metrics_are_metrics():
 
 def test_missing_runs_parquet_is_a_clear_error(tmp_path):
     (tmp_path / "empty").mkdir()
-    with pytest.raises(FileNotFoundError, match="runs.parquet"):
+    with pytest.raises(StudyError, match="runs.parquet"):
         write_report(tmp_path / "empty")
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(StudyError, match="nowhere: no such results directory"):
         write_report(tmp_path / "nowhere")
 
 
-def test_cli_report(tmp_path):
+def test_malformed_input_names_the_file_and_column(tmp_path):
+    res = tmp_path / "res"
+    runs = make_results(res)
+    (res / "manifest.json").write_text("{not json")
+    with pytest.raises(StudyError, match=r"manifest\.json: not valid JSON"):
+        write_report(res)
+    (res / "manifest.json").write_text("[]")
+    with pytest.raises(StudyError, match=r"manifest\.json: expected a JSON object"):
+        write_report(res)
+    runs.drop(columns=["status"]).to_parquet(res / "runs.parquet", index=False)
+    with pytest.raises(StudyError, match=r"runs\.parquet: missing column\(s\) status"):
+        write_report(res)
+
+
+def test_cli_report(tmp_path, monkeypatch, capsys):
     make_results(tmp_path / "res")
     result = CliRunner().invoke(report, [str(tmp_path / "res"), "--selected", "2"])
     assert result.exit_code == 0, result.output
     assert "report.html" in result.output
     assert len(images((tmp_path / "res" / "report.html").read_text())) == 2 + 2
-    (tmp_path / "empty").mkdir()
-    result = CliRunner().invoke(report, [str(tmp_path / "empty")])
-    assert result.exit_code != 0 and "runs.parquet" in result.output
+    (tmp_path / "empty").mkdir()  # through the installed entry point, which reports a StudyError
+    monkeypatch.setattr(sys, "argv", ["windquad", "report", str(tmp_path / "empty")])
+    with pytest.raises(SystemExit) as stopped:
+        run()
+    assert stopped.value.code != 0 and "runs.parquet" in capsys.readouterr().err

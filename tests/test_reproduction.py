@@ -9,8 +9,9 @@ import pytest
 
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+from windquad_cosim.errors import StudyError
 from windquad_cosim.paths import REPO_ROOT
-from windquad_cosim.study.reproduction import CAMPAIGNS, NOT, PARTLY, REPRODUCED, write_reproduction
+from windquad_cosim.study.reproduction import CAMPAIGNS, NOT, PARTLY, REPRODUCED, Results, write_reproduction
 
 
 @pytest.fixture(scope="module")
@@ -61,3 +62,23 @@ def test_claims_table_from_the_campaigns(results):
     # and the static wind is estimated exactly by the adaptive law
     assert abs(mean_err - np.hypot(2.5, 2.0)) < 0.05
     assert items[1].verdict == REPRODUCED
+
+
+def test_missing_campaigns_are_named(tmp_path):
+    (tmp_path / "paper_sinusoid").mkdir()
+    pd.DataFrame({"run_id": ["a"], "status": ["completed"]}).to_parquet(tmp_path / "paper_sinusoid" / "runs.parquet")
+    with pytest.raises(StudyError, match="no results of paper_straight_line, paper_sign_vs_tanh") as raised:
+        write_reproduction(tmp_path)
+    assert "paper_sinusoid" not in str(raised.value)
+
+
+def test_a_run_not_found_names_the_runs_table(tmp_path):
+    for name in CAMPAIGNS:
+        (tmp_path / name).mkdir()
+        pd.DataFrame({"run_id": ["a", "b"], "status": ["completed"] * 2, "controller.phi": [0.0, 0.0]}) \
+            .to_parquet(tmp_path / name / "runs.parquet")
+    r = Results(tmp_path)
+    with pytest.raises(StudyError, match=r"paper_sign_vs_tanh/runs\.parquet: 2 completed runs match"):
+        r.run("paper_sign_vs_tanh", controller__phi=0.0)
+    with pytest.raises(StudyError, match=r"paper_sinusoid/runs\.parquet: no column wind\.a_x"):
+        r.run("paper_sinusoid", wind__a_x=1.0)

@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..campaign.experiment import _apply
+from ..errors import StudyError
 from ..master.system import SystemSpec, parse_system
 from .monolithic import IGNORED, reference_for_spec, resolve_parameters, spec_parameters
 
@@ -55,7 +56,7 @@ def _scalar(value: Any) -> Any:
 def _manifest(results_dir: Path) -> dict:
     path = Path(results_dir) / "manifest.json"
     if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: is {results_dir} a campaign's results directory?")
+        raise StudyError(f"{path} does not exist: is {results_dir} a campaign's results directory?")
     return json.loads(path.read_text())
 
 
@@ -88,11 +89,12 @@ def _scenario_key(spec: SystemSpec) -> str:
                       sort_keys=True, default=str)
 
 
-def differences(run: pd.DataFrame, ref: pd.DataFrame) -> dict[str, float]:
-    """RMS and max position difference (and max W_hat difference) of one run to the reference."""
+def differences(run: pd.DataFrame, ref: pd.DataFrame, where: str = "the run") -> dict[str, float]:
+    """RMS and max position difference (and max W_hat difference) of one run to the reference;
+    `where` names the run's series in the error when the grids differ."""
     if len(run) != len(ref) or not np.allclose(run["time"].to_numpy(), ref["time"].to_numpy(), rtol=0,
                                                atol=1e-9):
-        raise ValueError(f"the run's recording grid ({len(run)} rows, t = {run['time'].iloc[0]:g} .. "
+        raise StudyError(f"{where}: the recording grid ({len(run)} rows, t = {run['time'].iloc[0]:g} .. "
                          f"{run['time'].iloc[-1]:g} s) is not the reference's ({len(ref)} rows)")
     d = np.hypot(run["plant.x"].to_numpy() - ref["plant.x"].to_numpy(),
                  run["plant.y"].to_numpy() - ref["plant.y"].to_numpy())
@@ -110,9 +112,13 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
     monolithic reference (NaN for runs that did not complete)."""
     results_dir = Path(results_dir)
     manifest = _manifest(results_dir)
-    runs = pd.read_parquet(results_dir / "runs.parquet")
+    runs_path = results_dir / "runs.parquet"
+    if not runs_path.is_file():
+        raise StudyError(f"{runs_path} does not exist: is {results_dir} a campaign's results directory?")
+    runs = pd.read_parquet(runs_path)
     if STEP not in runs.columns:
-        raise ValueError(f"{results_dir}: the campaign does not sweep {STEP} (swept: {manifest.get('swept')})")
+        raise StudyError(f"{runs_path}: no column {STEP}: the campaign does not sweep it "
+                         f"(swept: {manifest.get('swept')})")
     references: dict[str, pd.DataFrame] = {}
     rows = []
     for _, row in runs.sort_values("index").iterrows():
@@ -129,8 +135,8 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
             key = _scenario_key(spec)
             if key not in references:
                 references[key] = reference_for_spec(spec)
-            series = pd.read_parquet(results_dir / "timeseries" / f"{row['run_id']}.parquet")
-            out.update(differences(series, references[key]))
+            path = results_dir / "timeseries" / f"{row['run_id']}.parquet"
+            out.update(differences(pd.read_parquet(path), references[key], str(path)))
         rows.append(out)
     table = pd.DataFrame(rows)
     table["max_pos_diff_per_step"] = table["max_pos_diff"] / table[STEP]

@@ -23,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..campaign.metrics import MetricSettings
+from ..errors import StudyError
 from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
 from .figures import is_categorical, metric_figure, run_figure
 
@@ -87,13 +88,13 @@ def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
     results_dir = Path(results_dir)
     runs_path = results_dir / "runs.parquet"
     if not results_dir.is_dir():
-        raise FileNotFoundError(f"{results_dir}: no such results directory")
+        raise StudyError(f"{results_dir}: no such results directory")
     if not runs_path.is_file():
-        raise FileNotFoundError(f"{runs_path}: missing runs.parquet (is {results_dir} a campaign results directory?)")
+        raise StudyError(f"{runs_path}: missing runs.parquet (is {results_dir} a campaign results directory?)")
     runs = pd.read_parquet(runs_path)
     missing = [c for c in ("run_id", "status") if c not in runs.columns]
     if missing:
-        raise ValueError(f"{runs_path}: missing column(s) {', '.join(missing)}")
+        raise StudyError(f"{runs_path}: missing column(s) {', '.join(missing)}")
     if "index" in runs.columns:
         runs = runs.sort_values("index", kind="stable")
     runs = runs.reset_index(drop=True)
@@ -110,9 +111,9 @@ def _load_manifest(path: Path) -> dict:
     try:
         manifest = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        raise StudyError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(manifest, dict):
-        raise ValueError(f"{path}: expected a JSON object")
+        raise StudyError(f"{path}: expected a JSON object")
     return manifest
 
 

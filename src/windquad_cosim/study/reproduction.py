@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import StudyError
 from .document import Block, Bullets, Heading, Image, Para, Table, figure_png, write_document
 from .figures import (
     chatter_figure,
@@ -51,7 +52,7 @@ class Results:
         self.dir = Path(results_dir)
         missing = [c for c in CAMPAIGNS if not (self.dir / c / "runs.parquet").exists()]
         if missing:
-            raise FileNotFoundError(f"{self.dir}: no results of {', '.join(missing)}; run `make run-campaign` "
+            raise StudyError(f"{self.dir}: no results of {', '.join(missing)}; run `make run-campaign` "
                                     "(or windquad run-campaign experiments/<name>.toml) first")
         self.runs = {c: pd.read_parquet(self.dir / c / "runs.parquet") for c in CAMPAIGNS}
 
@@ -59,10 +60,14 @@ class Results:
         runs = self.runs[campaign]
         mask = runs.status == "completed"
         for key, value in where.items():
-            mask &= runs[key.replace("__", ".")] == value
+            column = key.replace("__", ".")
+            if column not in runs.columns:
+                raise StudyError(f"{self.dir / campaign / 'runs.parquet'}: no column {column}")
+            mask &= runs[column] == value
         found = runs[mask]
         if len(found) != 1:
-            raise LookupError(f"{campaign}: {len(found)} completed runs match {where}")
+            raise StudyError(f"{self.dir / campaign / 'runs.parquet'}: {len(found)} completed runs match {where}, "
+                             "expected one")
         return found.iloc[0]
 
     def series(self, campaign: str, run: pd.Series) -> pd.DataFrame:
