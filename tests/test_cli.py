@@ -97,3 +97,22 @@ def test_campaign_bounds_are_checked_before_anything_runs(tmp_path, args, expect
     run = windquad("run-campaign", SINUSOID, *args, "--out-dir", tmp_path)
     assert run.returncode == 2 and expected in run.stderr, run.stderr
     assert not list(tmp_path.iterdir())
+
+
+def test_at_fmus_means_the_systems_fmi_version_in_every_command(tmp_path, built_fmus):
+    from windquad_cosim.campaign.experiment import load_experiment
+    from windquad_cosim.master.system import load_system
+    from windquad_cosim.paths import built_fmu
+
+    for model in ("plant", "wind", "reference", "controller", "controller_pid"):
+        built_fmus[(model, "3.0")]
+    path = tmp_path / "fmi3.toml"
+    path.write_text(f'extends = "{STRAIGHT}"\n[system]\nfmi_version = "3.0"\n')
+    over = {"controller.fmu": "@fmus/controller_pid"}
+    want = built_fmu("controller_pid", "3.0")
+    assert load_system(path, over).components["controller"].fmu == want            # the Python API
+    assert load_experiment(path, over).runs[0].spec.components["controller"].fmu == want  # simulate, run-campaign
+    missing = windquad("simulate", path, "--set", "controller.fmu=@fmus/no_such_model", "--stop-time", 1)
+    dry = windquad("run-campaign", path, "--set", "controller.fmu=@fmus/no_such_model", "--dry-run")
+    for run in (missing, dry):  # and they fail the same way when the build is missing
+        assert run.returncode == 1 and "fmi3/no_such_model.fmu does not exist" in run.stderr, run.stderr

@@ -60,6 +60,7 @@ class ComponentSpec:
     fmu: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     step_multiple: int = 1
+    fmi_version: str = "2.0"   # which build "@fmus/NAME" means for this component
 
 
 @dataclass
@@ -97,7 +98,7 @@ class SystemSpec:
                                           f"(components: {', '.join(self.components)})"], self.source)
         spec = self.components[comp]
         if var == "fmu":
-            spec.fmu = _resolve_fmu(str(value), Path.cwd(), "2.0")
+            spec.fmu = _resolve_fmu(str(value), Path.cwd(), spec.fmi_version)
         elif var == "step_multiple":
             spec.step_multiple = int(value)
         else:
@@ -190,7 +191,8 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
             problems.append(f"component '{name}': step_multiple must be a positive integer, got {multiple!r}")
             multiple = 1
         components[name] = ComponentSpec(name=name, fmu=_resolve_fmu(str(raw["fmu"]), Path.cwd(), version),
-                                         parameters=dict(raw.get("parameters", {})), step_multiple=multiple)
+                                         parameters=dict(raw.get("parameters", {})), step_multiple=multiple,
+                                         fmi_version=version)
     if not components:
         problems.append("no components")
     connections = []
