@@ -625,7 +625,7 @@ def micro_profile(spec: SystemSpec, number: int = 20000) -> str:
         slot, comp, _, values, src, set_fn, set_args, step_fn, step_args, t_arg, get_fn, get_args, _ = fed[-1]
         bus = sim.bus
         pieces = [
-            ("Simulation._finite_and_bounded() (bus.dot(bus) <= limit^2)", 1, sim._finite_and_bounded),
+            ("Simulation.check_divergence() (bus.dot(bus) <= limit^2)", 1, sim.check_divergence),
             ("values[:] = bus[src] (one component's inputs)", len(fed),
              lambda: values.__setitem__(slice(None), bus[src])),
             ("one fmi2GetReal as the master calls it (arguments converted once)", 10, lambda: get_fn(*get_args)),

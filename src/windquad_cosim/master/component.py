@@ -2,13 +2,26 @@
 
 FMI 2.0 / 3.0 differences live here and nowhere else. The hot calls (set
 inputs, doStep, get outputs) go straight to fmpy's loaded C functions with
-arrays built once; every status is checked in one place (`_check`), which
+arrays built once; every status is checked in one place (`check`), which
 raises FmuError with the component, the call, the time and the FMU's log.
 
 Call sequence (as FMI prescribes):
     Component(...) -> set(values)* -> enter_initialization(t0) -> [set/get]*
     -> exit_initialization() -> (inputs.write, do_step, outputs.read)* ->
     terminate() -> free();  reset() returns to the state after instantiation.
+
+Hot-call API (what the execution's plan is made of; each call is a CCall, a C
+function and its arguments converted once, so a call is `function(*args)`):
+    port.set_call, port.get_call   fmi2SetReal / fmi3SetFloat64 and the getter on the
+                                   port's C array (`port.values` is a numpy view of it)
+    comp.step_call                 doStep; it reads its communication point from
+                                   comp.step_time.value and its step from comp.step_size.value
+    comp.terminate_requested       FMI 3.0: the terminateSimulation flag the last
+                                   doStep wrote (a ctypes.c_bool); None for FMI 2.0
+    comp.check(status, call.name)  for any nonzero status: returns WARNING or DISCARD,
+                                   raises FmuError on error and fatal
+The calls return the FMI status and do not check it themselves: the caller
+checks a nonzero one, so an OK call costs the C call only.
 """
 
 from __future__ import annotations
@@ -25,7 +38,7 @@ import weakref
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -169,6 +182,15 @@ def _bare(fn):
     return bare
 
 
+class CCall(NamedTuple):
+    """One FMI call with its arguments converted to C once: `function(*args)`
+    returns the FMI status; `name` is the FMI function, for error messages."""
+
+    function: Callable[..., int]
+    args: tuple
+    name: str
+
+
 class RealPort:
     """A fixed set of Real variables read or written in one FMI call. `values`
     is a numpy view of the C array the FMU reads from or writes into; a port
@@ -189,18 +211,23 @@ class RealPort:
         # FMI 3.0 getters and setters also take the number of values
         self.args = (component._c_handle, self._vrs, count, self._c_values) + (
             (count,) if component.version != "2.0" else ())
+        # one argument tuple for both: the getter writes into the array the setter reads
+        self.get_call = CCall(component._raw_get, self.args, component._get_name)
+        self.set_call = CCall(component._raw_set, self.args, component._set_name)
 
     def read(self) -> None:
+        """Get the port's values from the FMU into `values`."""
         if self.n:
-            status = self.component._raw_get(*self.args)
+            status = self.get_call.function(*self.args)
             if status:
-                self.component._check(status, self.component._get_name)
+                self.component.check(status, self.get_call.name)
 
     def write(self) -> None:
+        """Set the FMU's variables to `values`."""
         if self.n:
-            status = self.component._raw_set(*self.args)
+            status = self.set_call.function(*self.args)
             if status:
-                self.component._check(status, self.component._set_name)
+                self.component.check(status, self.set_call.name)
 
 
 class Component:
@@ -243,6 +270,7 @@ class Component:
             self._call("fmi3InstantiateCoSimulation",
                        lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=log3))
             self._c_get, self._c_set, self._c_step = dll.fmi3GetFloat64, dll.fmi3SetFloat64, dll.fmi3DoStep
+            # doStep's outputs: eventHandlingNeeded, terminateSimulation, earlyReturn
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last_time = ctypes.c_double()
             self._step_refs = [ctypes.byref(f) for f in self._flags] + [ctypes.byref(self._last_time)]
@@ -251,13 +279,17 @@ class Component:
         # symbols without argtypes, called with arguments converted once.
         self._c_handle = ctypes.c_void_p(self._handle)
         self._raw_get, self._raw_set, self._raw_step = (_bare(f) for f in (self._c_get, self._c_set, self._c_step))
-        self._t, self._h = ctypes.c_double(), ctypes.c_double()
+        # doStep's communication point and step size: written before each call, read by it
+        self.step_time, self.step_size = ctypes.c_double(), ctypes.c_double()
         if self.version == "2.0":
-            self._step_args = (self._c_handle, self._t, self._h, ctypes.c_int(1))
-            self._get_name, self._set_name, self._step_name = "fmi2GetReal", "fmi2SetReal", "fmi2DoStep"
+            step_args = (self._c_handle, self.step_time, self.step_size, ctypes.c_int(1))
+            self._get_name, self._set_name, step_name = "fmi2GetReal", "fmi2SetReal", "fmi2DoStep"
+            self.terminate_requested: ctypes.c_bool | None = None
         else:
-            self._step_args = (self._c_handle, self._t, self._h, ctypes.c_bool(True), *self._step_refs)
-            self._get_name, self._set_name, self._step_name = "fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"
+            step_args = (self._c_handle, self.step_time, self.step_size, ctypes.c_bool(True), *self._step_refs)
+            self._get_name, self._set_name, step_name = "fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"
+            self.terminate_requested = self._flags[1]
+        self.step_call = CCall(self._raw_step, step_args, step_name)
 
     # -- errors in one place ------------------------------------------------
     def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
@@ -266,7 +298,9 @@ class Component:
         self.messages.append(f"[{label}] {text}")
         del self.messages[:-50]
 
-    def _check(self, status: int, call: str) -> int:
+    def check(self, status: int, call: str) -> int:
+        """The one status check: OK, WARNING or DISCARD is returned; error and
+        fatal raise FmuError naming this component, `call`, the time and the log."""
         if status > DISCARD:
             self.failed = True
             label = STATUS[status] if 0 <= status < len(STATUS) else f"illegal status {status}"
@@ -288,11 +322,11 @@ class Component:
     # -- hot path -----------------------------------------------------------
     def do_step(self, t: float, h: float) -> int:
         """One doStep; returns OK/WARNING/DISCARD, raises FmuError on error or fatal."""
-        self.time = self._t.value = t
-        self._h.value = h
-        status = self._raw_step(*self._step_args)
+        self.time = self.step_time.value = t
+        self.step_size.value = h
+        status = self.step_call.function(*self.step_call.args)
         if status:
-            return self._check(status, self._step_name)
+            return self.check(status, self.step_call.name)
         return OK
 
     # -- values by name (set-up, not the hot path) --------------------------

@@ -1,6 +1,6 @@
 """The execution: owns time (an integer step counter times the base step),
-its components and the exchanged values; the algorithm (Jacobi or
-Gauss-Seidel, zero-order hold or linear extrapolation, multi-rate) steps the
+its components and the exchanged values; the algorithm (algorithm.py: Jacobi
+or Gauss-Seidel, zero-order hold or linear extrapolation, multi-rate) steps the
 components and moves values; observers read, manipulators write.
 
 Call sequence:
@@ -13,18 +13,7 @@ Call sequence:
                                # return the recorded pyarrow Table
     sim.close()                # terminate and free every FMU, also after a failure
 
-Exchange semantics (the delay each choice introduces, tested in tests/test_master.py):
-- Jacobi: every component due at t gets its inputs from outputs at t, then
-  all step; a value crosses one connection per step (one-step delay on every
-  connection into a component with no feedthrough to speak of).
-- Gauss-Seidel: components step one after another in order; a component
-  sees the outputs that components before it already produced at t + h.
-- A component with step_multiple m steps every m base steps over m*h; its
-  outputs are held (zero-order hold) in between.
-- zoh: an input holds the source's latest output over the step;
-  linear: it holds the source's value at the middle of the step, extrapolated
-  (or interpolated) through the source's last two outputs. Discrete-time
-  outputs (a sampled controller's commands) are always held, never extrapolated.
+The exchange semantics of each algorithm are in algorithm.py's docstring.
 """
 
 from __future__ import annotations
@@ -38,10 +27,10 @@ import numpy as np
 import pyarrow as pa
 
 from ..errors import ExitReason, FmuError, SystemDescriptionError
+from .algorithm import Algorithm, PlanItem, Slot, algorithm_for
 from .checks import checked, grid_steps
-from .component import DISCARD, Component, InstancePool, UnpackedFmu
+from .component import Component, InstancePool, UnpackedFmu
 from .observers import Observer, Recorder
-from .ordering import gauss_seidel_order
 from .system import SystemSpec
 
 
@@ -66,21 +55,6 @@ class ScheduledSet(Manipulator):
             self.done = True
 
 
-class _Slot:
-    """What the algorithm needs of one component, resolved once."""
-
-    def __init__(self, component: Component, multiple: int):
-        self.component = component
-        self.multiple = multiple
-        self.outputs = None      # RealPort over the component's slice of the bus
-        self.inputs = None       # RealPort with its own buffer
-        self.src = np.zeros(0, dtype=np.intp)        # bus index feeding each input
-        self.src_slot = np.zeros(0, dtype=np.intp)   # slot index of each input's source
-        self.hold = np.zeros(0, dtype=bool)          # discrete source: never extrapolate
-        self.start = self.stop = 0
-        self.index = 0           # position in Simulation._slots (and its time arrays)
-
-
 class Simulation:
     """One co-simulation of a SystemSpec (see the module docstring)."""
 
@@ -95,9 +69,9 @@ class Simulation:
         self._limit = min(float(spec.master.divergence_limit), float(np.finfo(np.float64).max))
         # bus.dot(bus) <= limit^2 proves every |value| <= limit, unless limit^2 overflows (then: never)
         self._limit_squared = self._limit ** 2 if self._limit < 1e150 else -1.0
-        self._linear = spec.master.extrapolation == "linear"
-        self._jacobi = spec.master.algorithm == "jacobi"
         m = spec.master
+        # steps the components and moves values; the execution keeps time
+        self.algorithm: Algorithm = algorithm_for(m.algorithm, m.extrapolation == "linear")
         self.h = float(m.step)
         self.start_time = float(m.start_time)
         self.total_steps = grid_steps(m.stop_time - m.start_time, m.step)
@@ -115,13 +89,13 @@ class Simulation:
             self.recorder = Recorder([str(e) for e in spec.record], every, self.total_steps // every + 1)
             self.observers.append(self.recorder)
         variability = {(c, v.name): v.variability for c, f in self.fmus.items() for v in f.md.modelVariables}
-        self.order = sorted(spec.components) if m.algorithm == "jacobi" else gauss_seidel_order(spec, variability)
+        self.order = self.algorithm.order(spec, variability)
         self._variability = variability
         self.components: dict[str, Component] = {}
-        self._slots: list[_Slot] = []
+        self._slots: list[Slot] = []
+        self._plan: list[PlanItem] = []
         self._bus_index: dict[str, int] = {}
         self.bus = np.zeros(0)
-        self._prev = np.zeros(0)
         self._started = False
 
     # -- set-up -----------------------------------------------------------------
@@ -142,12 +116,11 @@ class Simulation:
                 exported[e.component].append(e.variable)
         size = sum(len(v) for v in exported.values())
         self.bus = np.zeros(size)
-        self._prev = np.zeros(size)
         offset = 0
         for name in self.order:
             comp = self.pool.take(name, self.fmus[name]) if self.pool else Component(name, self.fmus[name])
             self.components[name] = comp
-            slot = _Slot(comp, spec.components[name].step_multiple)
+            slot = Slot(comp, spec.components[name].step_multiple)
             names = exported[name]
             slot.start, slot.stop = offset, offset + len(names)
             slot.outputs = comp.port(names, self.bus[slot.start:slot.stop])
@@ -156,8 +129,6 @@ class Simulation:
             offset += len(names)
             slot.index = len(self._slots)
             self._slots.append(slot)
-        self._t_last = np.full(len(self._slots), self.start_time)
-        self._t_prev = self._t_last.copy()
         slot_of = {s.component.name: i for i, s in enumerate(self._slots)}
         for slot in self._slots:
             name = slot.component.name
@@ -172,6 +143,7 @@ class Simulation:
             if values:
                 comp.set(values)
         self._build_plan()
+        self.algorithm.setup(self._plan, self.bus, self.start_time)
 
     def initialize(self) -> None:
         """Instantiate every FMU, apply values, run initialisation mode with the
@@ -187,28 +159,17 @@ class Simulation:
             stop = self.spec.master.stop_time
             for comp in self.components.values():
                 comp.enter_initialization(self.start_time, stop)
-            # Outputs may depend on inputs already in initialisation mode: pass
-            # values along the graph until nothing changes (a chain of n needs n).
             try:
-                for _ in range(len(self._slots) + 1):
-                    before = self.bus.copy()
-                    for item in self._plan:
-                        if item[3] is not None:
-                            self._set_inputs(item, self.start_time, hold=True)
-                        item[0].outputs.read()
-                    if np.array_equal(before, self.bus):
-                        break
+                self.algorithm.initialize(self.start_time)  # initial outputs along the graph
             except FmuError as exc:
                 with np.errstate(over="ignore"):
                     self._refused(exc, self.start_time)
                 return
             for comp in self.components.values():
                 comp.exit_initialization()
-            for slot in self._slots:
-                slot.outputs.read()
-            self._prev[:] = self.bus
+            self.algorithm.start()
             with np.errstate(over="ignore"):  # huge values overflow the check's dot product
-                if not self._finite_and_bounded():
+                if not self.check_divergence():
                     return
             for obs in self.observers:
                 obs.initialized(self)
@@ -217,47 +178,24 @@ class Simulation:
             self.close()
             raise
 
-    # -- the algorithm ------------------------------------------------------------
+    # -- the plan and the step ---------------------------------------------------
     def _build_plan(self) -> None:
         """What a step needs of each component, resolved once: the FMI calls
-        come from the component layer with their arguments already in C."""
+        come from the component layer's hot-call API with their arguments already in C."""
         self._plan = []
         for slot in self._slots:
             comp, ins, outs = slot.component, slot.inputs, slot.outputs
-            comp._h.value = slot.multiple * self.h  # a component's step never changes
-            self._plan.append((slot, comp, slot.multiple * self.h, ins.values if ins.n else None, slot.src,
-                               comp._raw_set, ins.args, comp._raw_step, comp._step_args, comp._t,
-                               comp._raw_get if outs.n else None, outs.args,
-                               comp._flags[1] if comp.version != "2.0" else None))  # fmi3 terminateSimulation
-        self._single_rate = all(s.multiple == 1 for s in self._slots)
-        self._ops = self._operations(self._plan)
+            comp.step_size.value = slot.multiple * self.h  # a component's step never changes
+            self._plan.append(PlanItem(
+                slot, comp, slot.multiple * self.h, ins.values if ins.n else None, slot.src,
+                ins.set_call.function, ins.set_call.args, comp.step_call.function, comp.step_call.args,
+                comp.step_time, outs.get_call.function if outs.n else None, outs.get_call.args,
+                comp.terminate_requested))
 
-    def _extrapolate(self, slot: _Slot, values: np.ndarray, t: float, span: float) -> None:
-        """linear: the source's value at the middle of the step, through its last two outputs."""
-        t_eval = t + 0.5 * span
-        t1 = self._t_last[slot.src_slot]
-        dt = t1 - self._t_prev[slot.src_slot]
-        factor = np.where((dt > 0) & ~slot.hold, (t_eval - t1) / np.where(dt > 0, dt, 1.0), 0.0)
-        values += (values - self._prev[slot.src]) * factor
-
-    def _set_inputs(self, item, t: float, hold: bool = False) -> None:
-        slot, comp, span, values, src, set_fn, set_args = item[:7]
-        comp.time = t  # an error setting the inputs is reported at this step's time
-        values[:] = self.bus[src]
-        if self._linear and not hold:
-            self._extrapolate(slot, values, t, span)
-        status = set_fn(*set_args)
-        if status:
-            comp._check(status, comp._set_name)
-
-    def _operations(self, due: list) -> list:
-        """(sets inputs?, plan item) in the algorithm's order: Jacobi sets every
-        input from the outputs at t, then steps everyone; Gauss-Seidel sets and
-        steps one component after the other."""
-        sets = [(True, item) for item in due if item[3] is not None]
-        if self._jacobi:
-            return sets + [(False, item) for item in due]
-        return [op for item in due for op in ((True, item),) * (item[3] is not None) + ((False, item),)]
+    @property
+    def plan(self) -> tuple[PlanItem, ...]:
+        """One PlanItem per component in the algorithm's order (empty before initialize())."""
+        return tuple(self._plan)
 
     def step(self) -> bool:
         """Exactly one base communication step. Returns False once the run has
@@ -269,41 +207,18 @@ class Simulation:
         n, t = self.step_index, self.time
         for man in self.manipulators:
             man.before_step(self)
-        if self._single_rate:
-            ops = self._ops
-        else:
-            ops = self._operations([p for p in self._plan if n % p[0].multiple == 0])
-        linear = self._linear
         try:
-            for is_set, item in ops:  # the hot loop: plain C calls, arguments converted once
-                if is_set:
-                    self._set_inputs(item, t)
-                    continue
-                slot, comp, span, _, _, _, _, step_fn, step_args, t_arg, get_fn, get_args, stop_flag = item
-                comp.time = t_arg.value = t
-                status = step_fn(*step_args)
-                if status and comp._check(status, comp._step_name) == DISCARD:
-                    self._end(ExitReason.DISCARDED, f"{comp.name}: doStep returned discard at t={t:.6g} s"
-                              + "".join(f"; {m}" for m in comp.messages[-3:]))
-                    return False
-                if linear:  # extrapolation needs the last two outputs and their times
-                    self._prev[slot.start:slot.stop] = self.bus[slot.start:slot.stop]
-                    self._t_prev[slot.index] = self._t_last[slot.index]
-                    self._t_last[slot.index] = t + span
-                if get_fn is not None:
-                    status = get_fn(*get_args)
-                    if status:
-                        comp._check(status, comp._get_name)
-                if stop_flag is not None and stop_flag.value:
-                    self.step_index = n + 1
-                    self._end(ExitReason.TERMINATED, f"{comp.name} asked to terminate the simulation "
-                              f"(fmi3DoStep terminateSimulation) at t={t + span:.6g} s")
-                    return False
+            end = self.algorithm.do_step(n, t)
         except FmuError as exc:
             self._refused(exc, t + self.h)
             return False
+        if end is not None:
+            if end.completed:
+                self.step_index = n + 1
+            self._end(end.reason, end.message)
+            return False
         self.step_index = n + 1
-        if not self._finite_and_bounded():
+        if not self.check_divergence():
             return False
         for obs in self.observers:
             obs.stepped(self)
@@ -317,15 +232,16 @@ class Simulation:
         (Gauss-Seidel, initialisation): a component refusing a NaN/inf input it
         was given means the run diverged (named by the value); otherwise it is
         the component's error, raised."""
-        if not self._finite_and_bounded(at=at):
+        if not self.check_divergence(at=at):
             self.exit_message += "; then " + " ".join(line.strip() for line in str(exc).splitlines())
             return
         self._end(ExitReason.ERROR, str(exc))
         raise exc
 
-    def _finite_and_bounded(self, at: float | None = None) -> bool:
+    def check_divergence(self, at: float | None = None) -> bool:
         """Whether every exchanged value is finite and within the divergence
-        limit; if not, the run ends DIVERGED at time `at` (default: now)."""
+        limit; if not, the run ends DIVERGED at time `at` (default: now).
+        The execution checks after every step."""
         limit = self._limit
         bus = self.bus
         # one dot product clears the common case (False for NaN; inf or a large value

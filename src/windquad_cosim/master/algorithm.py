@@ -1,0 +1,248 @@
+"""The co-simulation algorithm: steps the components and moves values between them.
+
+The execution (execution.Simulation) owns time (the step counter), the
+components, their life cycle and the bus (every exchanged output, one numpy
+array); an Algorithm decides the order in which components step and which
+outputs their inputs are given. As in libcosim's algorithm.hpp, the execution
+calls an algorithm in this order:
+
+    algo = GaussSeidel(linear=False)        # or Jacobi(...); algorithm_for(name, linear)
+    order = algo.order(spec, variability)   # before anything is instantiated: the
+                                            # components' order, the plan's order
+    algo.setup(plan, bus, start_time)       # once, after instantiation; the plan
+                                            # (one PlanItem per component) is fixed from here on
+    algo.initialize(start_time)             # in initialisation mode: initial outputs passed
+                                            # along the graph until nothing changes
+    algo.start()                            # after initialisation mode: every output read;
+                                            # the history for linear extrapolation begins
+    end = algo.do_step(n, t)                # base step n at time t, repeatedly; None, or a
+                                            # StepEnd saying why the run ends here
+
+An FmuError raised by a component goes up to the execution, which decides
+what it means (an error, or the refusal of a value that had diverged).
+
+Exchange semantics (the delay each choice introduces, tested in
+tests/test_master_semantics.py, and without FMUs in tests/test_algorithm.py):
+- Jacobi: every component due at t gets its inputs from outputs at t, then
+  all step; a value crosses one connection per step (one-step delay on every
+  connection into a component with no feedthrough to speak of).
+- Gauss-Seidel: components step one after another in order; a component
+  sees the outputs that components before it already produced at t + h.
+- A component with step_multiple m steps every m base steps over m*h; its
+  outputs are held (zero-order hold) in between.
+- zoh: an input holds the source's latest output over the step;
+  linear: it holds the source's value at the middle of the step, extrapolated
+  (or interpolated) through the source's last two outputs. Discrete-time
+  outputs (a sampled controller's commands) are always held, never extrapolated.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from typing import Any, Callable, NamedTuple, Protocol
+
+import numpy as np
+
+from ..errors import ExitReason
+from .component import DISCARD, Component, RealPort
+from .ordering import gauss_seidel_order
+from .system import SystemSpec
+
+
+class Slot:
+    """What the algorithm needs of one component, resolved once by the execution."""
+
+    def __init__(self, component: Component, multiple: int):
+        self.component = component
+        self.multiple = multiple
+        self.outputs: RealPort | None = None  # over the component's slice of the bus
+        self.inputs: RealPort | None = None   # with its own buffer
+        self.src = np.zeros(0, dtype=np.intp)        # bus index feeding each input
+        self.src_slot = np.zeros(0, dtype=np.intp)   # slot index of each input's source
+        self.hold = np.zeros(0, dtype=bool)          # discrete source: never extrapolate
+        self.start = self.stop = 0  # the component's outputs are bus[start:stop]
+        self.index = 0           # position in the plan (and in the algorithm's time arrays)
+
+
+class PlanItem(NamedTuple):
+    """What a step needs of one component, with the FMI calls of the component
+    layer's hot-call API taken apart, so that the hot loop unpacks a tuple and
+    makes plain C calls. `set_inputs` and `get_outputs` return the FMI status."""
+
+    slot: Slot
+    component: Component
+    span: float                       # the component's step: step_multiple * base step
+    inputs: np.ndarray | None         # the input port's values; None: no connected input
+    sources: np.ndarray               # bus index feeding each input
+    set_inputs: Callable[..., int]    # the input port's set_call ...
+    set_args: tuple                   # ... and its arguments
+    do_step: Callable[..., int]       # the component's step_call ...
+    step_args: tuple                  # ... its arguments ...
+    step_time: ctypes.c_double        # ... and the communication point it reads
+    get_outputs: Callable[..., int] | None  # the output port's get_call; None: no exchanged output
+    get_args: tuple
+    terminate: Any                    # ctypes.c_bool: FMI 3.0 terminateSimulation; None for FMI 2.0
+
+
+class StepEnd(NamedTuple):
+    """Why a run ends within a step (an FMU discarded the step, or asked to stop)."""
+
+    reason: ExitReason
+    message: str
+    completed: bool  # whether the step counts as taken
+
+
+class Algorithm(Protocol):
+    """The calls the execution makes of an algorithm (see the module docstring)."""
+
+    name: str
+
+    def order(self, spec: SystemSpec, variability: dict[tuple[str, str], str]) -> list[str]: ...
+
+    def setup(self, plan: list[PlanItem], bus: np.ndarray, start_time: float) -> None: ...
+
+    def initialize(self, start_time: float) -> None: ...
+
+    def start(self) -> None: ...
+
+    def do_step(self, n: int, t: float) -> StepEnd | None: ...
+
+
+class _FixedStep:
+    """What Jacobi and Gauss-Seidel share: a fixed base step, multi-rate by
+    step multiples, zero-order hold or linear extrapolation of the inputs.
+    They differ only in the order of the operations of a step."""
+
+    name = ""
+
+    def __init__(self, linear: bool = False):
+        self.linear = linear
+        self.plan: list[PlanItem] = []
+        self.bus = np.zeros(0)
+        self._prev = np.zeros(0)  # the bus before each component's latest step (linear)
+
+    def order(self, spec: SystemSpec, variability: dict[tuple[str, str], str]) -> list[str]:
+        raise NotImplementedError
+
+    def _operations(self, due: list[PlanItem]) -> list[tuple[bool, PlanItem]]:
+        """(sets inputs?, plan item) in the order a step makes them."""
+        raise NotImplementedError
+
+    def setup(self, plan: list[PlanItem], bus: np.ndarray, start_time: float) -> None:
+        self.plan, self.bus = list(plan), bus
+        self._prev = np.zeros(bus.size)
+        # each component's last two output times, for linear extrapolation
+        self._t_last = np.full(len(self.plan), start_time)
+        self._t_prev = self._t_last.copy()
+        self._multiples = [item.slot.multiple for item in self.plan]
+        self._single_rate = all(m == 1 for m in self._multiples)
+        self._ops = self._compiled(self.plan)  # single rate: every step is the same
+        self._ops_by_due: dict[tuple[bool, ...], list] = {}  # multi-rate: one per pattern of due components
+
+    def _compiled(self, due: list[PlanItem]) -> list[tuple[bool, tuple]]:
+        """The step's operations with each plan item as a plain tuple: CPython
+        specialises unpacking for exact tuples only (a NamedTuple of 13 fields
+        unpacks about half again slower), and the hot loop unpacks one per call."""
+        return [(is_set, tuple(item)) for is_set, item in self._operations(due)]
+
+    def initialize(self, start_time: float) -> None:
+        """Outputs may depend on inputs already in initialisation mode: pass
+        values along the graph until nothing changes (a chain of n needs n)."""
+        for _ in range(len(self.plan) + 1):
+            before = self.bus.copy()
+            for item in self.plan:
+                if item.inputs is not None:
+                    self._set_inputs(item, start_time, hold=True)
+                item.slot.outputs.read()
+            if np.array_equal(before, self.bus):
+                break
+
+    def start(self) -> None:
+        for item in self.plan:
+            item.slot.outputs.read()
+        self._prev[:] = self.bus
+
+    def _extrapolate(self, slot: Slot, values: np.ndarray, t: float, span: float) -> None:
+        """linear: the source's value at the middle of the step, through its last two outputs."""
+        t_eval = t + 0.5 * span
+        t1 = self._t_last[slot.src_slot]
+        dt = t1 - self._t_prev[slot.src_slot]
+        factor = np.where((dt > 0) & ~slot.hold, (t_eval - t1) / np.where(dt > 0, dt, 1.0), 0.0)
+        values += (values - self._prev[slot.src]) * factor
+
+    def _set_inputs(self, item: tuple, t: float, hold: bool = False) -> None:
+        """Copy a component's sources from the bus to its inputs (extrapolated
+        when linear and not hold) and set them; `item` is a PlanItem or its tuple."""
+        slot, comp, span, values, src, set_fn, set_args = item[:7]
+        comp.time = t  # an error setting the inputs is reported at this step's time
+        values[:] = self.bus[src]
+        if self.linear and not hold:
+            self._extrapolate(slot, values, t, span)
+        status = set_fn(*set_args)
+        if status:
+            comp.check(status, slot.inputs.set_call.name)
+
+    def do_step(self, n: int, t: float) -> StepEnd | None:
+        """Base step n from time t: the components due step, in the algorithm's order."""
+        if self._single_rate:
+            ops = self._ops
+        else:
+            due = tuple(n % m == 0 for m in self._multiples)
+            ops = self._ops_by_due.get(due)
+            if ops is None:
+                ops = self._ops_by_due[due] = self._compiled([p for p, d in zip(self.plan, due) if d])
+        linear = self.linear
+        for is_set, item in ops:  # the hot loop: plain C calls, arguments converted once
+            if is_set:
+                self._set_inputs(item, t)
+                continue
+            slot, comp, span, _, _, _, _, step_fn, step_args, t_arg, get_fn, get_args, stop_flag = item
+            comp.time = t_arg.value = t
+            status = step_fn(*step_args)
+            if status and comp.check(status, comp.step_call.name) == DISCARD:
+                return StepEnd(ExitReason.DISCARDED, f"{comp.name}: doStep returned discard at t={t:.6g} s"
+                               + "".join(f"; {m}" for m in comp.messages[-3:]), False)
+            if linear:  # extrapolation needs the last two outputs and their times
+                self._prev[slot.start:slot.stop] = self.bus[slot.start:slot.stop]
+                self._t_prev[slot.index] = self._t_last[slot.index]
+                self._t_last[slot.index] = t + span
+            if get_fn is not None:
+                status = get_fn(*get_args)
+                if status:
+                    comp.check(status, slot.outputs.get_call.name)
+            if stop_flag is not None and stop_flag.value:
+                return StepEnd(ExitReason.TERMINATED, f"{comp.name} asked to terminate the simulation "
+                               f"(fmi3DoStep terminateSimulation) at t={t + span:.6g} s", True)
+        return None
+
+
+class Jacobi(_FixedStep):
+    """Every input is set from the outputs at t, then every component steps."""
+
+    name = "jacobi"
+
+    def order(self, spec: SystemSpec, variability: dict[tuple[str, str], str]) -> list[str]:
+        return sorted(spec.components)  # by name: the result does not depend on it
+
+    def _operations(self, due: list[PlanItem]) -> list[tuple[bool, PlanItem]]:
+        return [(True, item) for item in due if item.inputs is not None] + [(False, item) for item in due]
+
+
+class GaussSeidel(_FixedStep):
+    """Components set their inputs and step one after the other, in order."""
+
+    name = "gauss-seidel"
+
+    def order(self, spec: SystemSpec, variability: dict[tuple[str, str], str]) -> list[str]:
+        return gauss_seidel_order(spec, variability)
+
+    def _operations(self, due: list[PlanItem]) -> list[tuple[bool, PlanItem]]:
+        return [op for item in due for op in ((True, item),) * (item.inputs is not None) + ((False, item),)]
+
+
+ALGORITHMS: dict[str, type[_FixedStep]] = {Jacobi.name: Jacobi, GaussSeidel.name: GaussSeidel}
+
+
+def algorithm_for(name: str, linear: bool = False) -> Algorithm:
+    """The algorithm master.algorithm names (the interface check has accepted the name)."""
+    return ALGORITHMS[name](linear)
