@@ -75,7 +75,7 @@ def execute_run(task: dict, pool: InstancePool | None = None) -> dict:
     finally:
         out.update(sim.timings)
         out["reused"] = bool(sim.components) and all(c.resets > 0 for c in sim.components.values())
-        if sim.recorder is not None and sim.recorder._read is not None:
+        if sim.recorder is not None and sim.recorder.started:
             table = sim.table()
         sim.close()
     if table is not None and table.num_rows:

@@ -39,6 +39,12 @@ class Recorder(Observer):
         self._n = 0
         self._read = None
 
+    @property
+    def started(self) -> bool:
+        """Whether the simulation has been initialised with this recorder, so
+        that it holds at least the initial row (a run refused before has none)."""
+        return self._read is not None
+
     def initialized(self, sim: SimulationView) -> None:
         self._read = sim.reader(self.names)
         self._n = 0
