@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from windquad_cosim.bench import master as bench
+from windquad_cosim.bench import agreement, peers, report, suite
 
 MODELS = ("plant", "wind", "reference", "controller")
 
@@ -13,7 +13,7 @@ MODELS = ("plant", "wind", "reference", "controller")
 def short_run(built_fmus):
     for model in MODELS:
         built_fmus[(model, "2.0")]
-    timings, final = bench.measure(stop_time=0.2, step=1e-3, repeat=1, libcosim=bench.have_libcosim(),
+    timings, final = suite.measure(stop_time=0.2, step=1e-3, repeat=1, libcosim=peers.have_libcosim(),
                                    warmup=False)
     return timings, final
 
@@ -25,7 +25,7 @@ def test_master_and_naive_fmpy_loop_agree_exactly(short_run):
     assert gs.state["plant.x"] > 1.0  # the quadrotor has moved along the line
     # same operations in the same order: bit for bit
     assert naive.state == gs.state
-    assert all(check.ok for check in bench.checks(final)), [c.line() for c in bench.checks(final)]
+    assert all(check.ok for check in agreement.checks(final)), [c.line() for c in agreement.checks(final)]
 
 
 def test_libcosim_agrees_with_the_jacobi_master(short_run):
@@ -34,7 +34,7 @@ def test_libcosim_agrees_with_the_jacobi_master(short_run):
     lc, jac = final["libcosim+observer"], final["master-jacobi"]
     assert lc.steps == 199  # the first step is taken before the clock starts
     for name in ("plant.x", "plant.y"):
-        assert lc.state[name] == pytest.approx(jac.state[name], abs=bench.LIBCOSIM_ATOL)
+        assert lc.state[name] == pytest.approx(jac.state[name], abs=agreement.LIBCOSIM_ATOL)
     assert lc.state != final["master-gauss-seidel"].state  # Jacobi and Gauss-Seidel do differ
 
 
@@ -42,10 +42,10 @@ def test_the_section_is_replaced_in_place(tmp_path):
     out = tmp_path / "BENCHMARKS.md"
     out.write_text("# Benchmarks\n\n<!-- bench:other -->\nkeep\n<!-- /bench:other -->\n")
     for text in ("first", "second"):
-        bench.write_section(out, f"{bench.BEGIN}\n{text}\n{bench.END}\n")
+        report.write_section(out, f"{report.BEGIN}\n{text}\n{report.END}\n")
     result = out.read_text()
     assert "keep" in result and "second" in result and "first" not in result
-    assert result.count(bench.BEGIN) == 1
+    assert result.count(report.BEGIN) == 1
 
 
 def test_campaign_bench_reuses_instances(built_fmus):

@@ -1,5 +1,5 @@
 import sys
 
-from .master import main
+from .suite import main
 
 sys.exit(main())
