@@ -35,7 +35,7 @@ def fmi_version(request) -> str:
     return request.param
 
 
-# -- tiny test FMUs for the master (tests/fmus, used by tests/test_master.py) --
+# -- tiny test FMUs for the master (tests/fmus, used by tests/test_master_*.py) --
 
 from windquad_cosim.paths import REPO_ROOT  # noqa: E402
 
