@@ -169,3 +169,13 @@ def test_fmu_messages_reach_their_own_component(tiny_fmus):
     finally:
         first.free()
         second.free()
+
+
+def test_the_recorder_says_whether_it_has_started(make_system, fmi_version):
+    comps = {"integ": {"model": "integrator", "parameters": {"u": 1.0}}}
+    path = make_system(comps, [], fmi_version, master=master(stop_time=0.5),
+                       record={"interval": H, "variables": ["integ.x"]})
+    with Simulation(load_system(path)) as sim:
+        assert sim.recorder is not None and not sim.recorder.started  # nothing recorded yet
+        sim.initialize()
+        assert sim.recorder.started and sim.table().num_rows == 1  # the initial row
