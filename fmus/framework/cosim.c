@@ -2,6 +2,7 @@
  * FMI versions. Every check that can fail logs a message naming the function,
  * the variable and the value, then moves the instance to the error mode. */
 #include <math.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -38,11 +39,21 @@ static const char *causality_name(Causality c) {
     }
 }
 
+const char *const COSIM_LOG_CATEGORIES[LOG_N_CATEGORIES] = {"logStatusWarning", "logStatusError", "logAll"};
+
+/* A message in a category the FMU does not declare counts as debug output. */
+static LogCategory category_of(const char *category) {
+    int i;
+    for (i = 0; i < LOG_N_CATEGORIES; i++)
+        if (category && strcmp(category, COSIM_LOG_CATEGORIES[i]) == 0) return (LogCategory)i;
+    return LOG_ALL;
+}
+
 void cosim_log(const Instance *inst, Status status, const char *category, const char *fmt, ...) {
     char message[1024];
     va_list args;
     if (!inst || !inst->sink) return;
-    if (status == STATUS_OK && !inst->logging_on) return;
+    if (!inst->log_on[category_of(category)]) return;  /* switched off by the importer */
     va_start(args, fmt);
     vsnprintf(message, sizeof message, fmt, args);
     va_end(args);
@@ -54,7 +65,19 @@ static Status fail(Instance *inst) {
     return STATUS_ERROR;
 }
 
+Status cosim_invalid(Instance *inst, const char *fmt, ...) {
+    char message[1024];
+    va_list args;
+    if (!inst) return STATUS_ERROR;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    cosim_error(inst, "%s", message);
+    return fail(inst);
+}
+
 bool cosim_allowed(Instance *inst, const char *fn, int modes) {
+    if (!inst) return false;
     if (inst->mode & modes) return true;
     cosim_error(inst, "%s may not be called in %s", fn, mode_name(inst->mode));
     fail(inst);
@@ -62,8 +85,49 @@ bool cosim_allowed(Instance *inst, const char *fn, int modes) {
 }
 
 Status cosim_not_supported(Instance *inst, const char *fn) {
+    if (!inst) return STATUS_ERROR;
     cosim_error(inst, "%s is not supported by %s", fn, MODEL_IDENTIFIER);
     return fail(inst);
+}
+
+bool cosim_pointer_ok(Instance *inst, const char *fn, const char *arg, const void *p) {
+    if (!inst) return false;
+    if (p) return true;
+    cosim_invalid(inst, "%s: argument %s must not be NULL", fn, arg);
+    return false;
+}
+
+/* An array of n elements: not NULL unless empty, and no longer than any
+ * array can be (a negative count passed as size_t lands there). */
+bool cosim_array_ok(Instance *inst, const char *fn, const char *arg, const void *p, size_t n, size_t element_size) {
+    if (!inst) return false;
+    if (n > (size_t)PTRDIFF_MAX / element_size) {
+        cosim_invalid(inst, "%s: %zu elements of %s cannot exist (a negative count?)", fn, n, arg);
+        return false;
+    }
+    if (n > 0 && !p) {
+        cosim_invalid(inst, "%s: argument %s must not be NULL with %zu elements", fn, arg, n);
+        return false;
+    }
+    return true;
+}
+
+/* nCategories = 0 applies loggingOn to every category, else to the listed ones. */
+Status cosim_set_debug_logging(Instance *inst, const char *fn, bool on, size_t n, const char *const categories[]) {
+    bool listed[LOG_N_CATEGORIES] = {false};
+    size_t i;
+    int c;
+    if (!inst || !cosim_array_ok(inst, fn, "categories", categories, n, sizeof *categories)) return STATUS_ERROR;
+    for (i = 0; i < n; i++) {
+        const char *cat = categories[i];
+        if (!cat) return cosim_invalid(inst, "%s: categories[%zu] is NULL", fn, i);
+        for (c = 0; c < LOG_N_CATEGORIES && strcmp(cat, COSIM_LOG_CATEGORIES[c]) != 0; c++) {}
+        if (c == LOG_N_CATEGORIES) return cosim_invalid(inst, "%s: unknown log category \"%s\"", fn, cat);
+        listed[c] = true;
+    }
+    for (c = 0; c < LOG_N_CATEGORIES; c++)
+        if (n == 0 || listed[c]) inst->log_on[c] = on;
+    return STATUS_OK;
 }
 
 static char *copy_string(const char *s) {
@@ -100,6 +164,11 @@ Instance *cosim_instantiate(const char *name, const char *token, const char *res
     probe.sink = sink;
     probe.env = env;
     probe.log_callback = log_callback;
+    probe.log_on[LOG_ERROR] = true;
+    if (!name) {
+        cosim_error(&probe, "instantiate: instanceName must not be NULL");
+        return NULL;
+    }
     if (!token || strcmp(token, MODEL_TOKEN) != 0) {
         cosim_error(&probe, "instantiation token \"%s\" does not match %s's \"%s\": the binary and "
                     "modelDescription.xml come from different builds", token ? token : "(null)",
@@ -110,17 +179,24 @@ Instance *cosim_instantiate(const char *name, const char *token, const char *res
     if (!inst) return NULL;
     inst->name = copy_string(probe.name);
     inst->resource_location = resources ? copy_string(resources) : NULL;
-    inst->logging_on = logging_on;
+    /* loggingOn switches the debug output; warnings and errors say why a call
+     * failed and start on (an importer switches them off by name) */
+    inst->log_on[LOG_WARNING] = inst->log_on[LOG_ERROR] = true;
+    inst->log_on[LOG_ALL] = logging_on;
     inst->sink = sink;
     inst->env = env;
     inst->log_callback = log_callback;
     inst->mode = MODE_INSTANTIATED;
     set_start_values(inst);
+    cosim_debug(inst, "instantiated %s", MODEL_IDENTIFIER);
     return inst;
 }
 
+static void free_states(Instance *inst);
+
 void cosim_free(Instance *inst) {
     if (!inst) return;
+    free_states(inst);  /* states the importer did not free die with their instance */
     free(inst->name);
     free(inst->resource_location);
     free(inst);
@@ -132,6 +208,7 @@ Status cosim_reset(Instance *inst) {
     inst->start_time = 0.0;
     inst->terminate = false;
     set_start_values(inst);
+    cosim_debug(inst, "Reset");
     return STATUS_OK;
 }
 
@@ -145,6 +222,7 @@ Status cosim_enter_initialization(Instance *inst, double start_time) {
     inst->m.v.time = start_time;
     inst->outputs_stale = true;
     inst->mode = MODE_INITIALIZATION;
+    cosim_debug(inst, "EnterInitializationMode at t=%.17g", start_time);
     return STATUS_OK;
 }
 
@@ -164,6 +242,7 @@ Status cosim_exit_initialization(Instance *inst) {
     inst->outputs_stale = true;
     if (refresh_outputs(inst) != STATUS_OK) return STATUS_ERROR;
     inst->mode = MODE_STEP;
+    cosim_debug(inst, "ExitInitializationMode");
     return STATUS_OK;
 }
 
@@ -191,6 +270,7 @@ Status cosim_do_step(Instance *inst, double t, double h) {
 Status cosim_terminate(Instance *inst) {
     if (!cosim_allowed(inst, "Terminate", MODE_STEP)) return STATUS_ERROR;  /* initialization ends by Exit */
     inst->mode = MODE_TERMINATED;
+    cosim_debug(inst, "Terminate at t=%.17g", inst->m.v.time);
     return STATUS_OK;
 }
 
@@ -209,16 +289,28 @@ static const VariableInfo *lookup(Instance *inst, const char *fn, VarType type, 
     return info;
 }
 
+static size_t type_size(VarType type) {
+    switch (type) {
+    case TYPE_REAL: return sizeof(double);
+    case TYPE_INTEGER: return sizeof(int32_t);
+    default: return sizeof(bool);
+    }
+}
+
+static bool arrays_ok(Instance *inst, const char *fn, VarType type, const uint32_t vr[], size_t n, const void *values) {
+    return cosim_array_ok(inst, fn, "vr", vr, n, sizeof *vr) && cosim_array_ok(inst, fn, "values", values, n, type_size(type));
+}
+
 Status cosim_get(Instance *inst, const char *fn, VarType type, const uint32_t vr[], size_t n, void *values) {
     size_t i;
+    if (!arrays_ok(inst, fn, type, vr, n, values)) return STATUS_ERROR;
     if (!cosim_allowed(inst, fn, MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_ERROR))
         return STATUS_ERROR;
     if (refresh_outputs(inst) != STATUS_OK) return STATUS_ERROR;
+    for (i = 0; i < n; i++)  /* all or nothing, like cosim_set */
+        if (!lookup(inst, fn, type, vr[i])) return fail(inst);
     for (i = 0; i < n; i++) {
-        const VariableInfo *info = lookup(inst, fn, type, vr[i]);
-        const void *p;
-        if (!info) return fail(inst);
-        p = field(inst, info);
+        const void *p = field(inst, &MODEL_VARIABLES[vr[i]]);
         switch (type) {
         case TYPE_REAL: ((double *)values)[i] = *(const double *)p; break;
         case TYPE_INTEGER: ((int32_t *)values)[i] = *(const int32_t *)p; break;
@@ -286,6 +378,7 @@ static double as_double(VarType type, const void *values, size_t i) {
 
 Status cosim_set(Instance *inst, const char *fn, VarType type, const uint32_t vr[], size_t n, const void *values) {
     size_t i;
+    if (!arrays_ok(inst, fn, type, vr, n, values)) return STATUS_ERROR;
     if (!cosim_allowed(inst, fn, MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP)) return STATUS_ERROR;
     /* all or nothing: check every value before writing any */
     for (i = 0; i < n; i++) {
@@ -304,79 +397,153 @@ Status cosim_set(Instance *inst, const char *fn, VarType type, const uint32_t vr
     return STATUS_OK;
 }
 
-struct Snapshot {
+/* What a state holds; serialized as plain bytes. */
+typedef struct {
     Mode mode;
     double start_time;
     bool outputs_stale;
     ModelData m;
+} Payload;
+
+/* States live on their instance's list: one that is not on it (another
+ * instance's, another FMU's, already freed, garbage) is refused without being
+ * read. */
+struct Snapshot {
+    Snapshot *next;
+    Payload p;
 };
 
 static const int SNAPSHOT_MODES = MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED;
 
-Status cosim_get_state(Instance *inst, Snapshot **state) {
-    if (!cosim_allowed(inst, "GetFMUState", SNAPSHOT_MODES | MODE_ERROR)) return STATUS_ERROR;
-    if (!*state) *state = malloc(sizeof **state);
-    if (!*state) {
-        cosim_error(inst, "GetFMUState: out of memory");
-        return fail(inst);
+static bool owned(const Instance *inst, const Snapshot *state) {
+    const Snapshot *s;
+    for (s = inst->states; s; s = s->next)
+        if (s == state) return true;
+    return false;
+}
+
+static void free_states(Instance *inst) {
+    while (inst->states) {
+        Snapshot *next = inst->states->next;
+        free(inst->states);
+        inst->states = next;
     }
-    (*state)->mode = inst->mode;
-    (*state)->start_time = inst->start_time;
-    (*state)->outputs_stale = inst->outputs_stale;
-    (*state)->m = inst->m;
+}
+
+/* The state to write into: *state itself when it is one of ours (the standard
+ * lets the importer hand a previous state back for reuse), else a new one. */
+static Snapshot *writable_state(Instance *inst, const char *fn, Snapshot **state) {
+    Snapshot *s = *state;
+    if (s) {
+        if (owned(inst, s)) return s;
+        cosim_invalid(inst, "%s: *FMUstate is not a state of this instance", fn);
+        return NULL;
+    }
+    s = calloc(1, sizeof *s);  /* calloc: the padding is serialized too */
+    if (!s) {
+        cosim_invalid(inst, "%s: out of memory", fn);
+        return NULL;
+    }
+    s->next = inst->states;
+    inst->states = s;
+    *state = s;
+    return s;
+}
+
+static bool state_ok(Instance *inst, const char *fn, const Snapshot *state) {
+    if (!cosim_pointer_ok(inst, fn, "FMUstate", state)) return false;
+    if (owned(inst, state)) return true;
+    cosim_invalid(inst, "%s: the FMU state is not one of this instance's (foreign, freed or corrupted)", fn);
+    return false;
+}
+
+Status cosim_get_state(Instance *inst, const char *fn, Snapshot **state) {
+    Snapshot *s;
+    if (!cosim_pointer_ok(inst, fn, "FMUstate", state)) return STATUS_ERROR;
+    if (!cosim_allowed(inst, fn, SNAPSHOT_MODES | MODE_ERROR)) return STATUS_ERROR;
+    if (!(s = writable_state(inst, fn, state))) return STATUS_ERROR;
+    s->p.mode = inst->mode;
+    s->p.start_time = inst->start_time;
+    s->p.outputs_stale = inst->outputs_stale;
+    s->p.m = inst->m;
     return STATUS_OK;
 }
 
-Status cosim_set_state(Instance *inst, const Snapshot *state) {
-    if (!cosim_allowed(inst, "SetFMUState", SNAPSHOT_MODES | MODE_ERROR)) return STATUS_ERROR;
-    if (!state) {
-        cosim_error(inst, "SetFMUState: the FMU state is NULL");
-        return fail(inst);
-    }
-    inst->mode = state->mode;
-    inst->start_time = state->start_time;
-    inst->outputs_stale = state->outputs_stale;
-    inst->m = state->m;
+Status cosim_set_state(Instance *inst, const char *fn, const Snapshot *state) {
+    if (!cosim_allowed(inst, fn, SNAPSHOT_MODES | MODE_ERROR)) return STATUS_ERROR;
+    if (!state_ok(inst, fn, state)) return STATUS_ERROR;
+    inst->mode = state->p.mode;
+    inst->start_time = state->p.start_time;
+    inst->outputs_stale = state->p.outputs_stale;
+    inst->m = state->p.m;
     return STATUS_OK;
 }
 
-Status cosim_free_state(Instance *inst, Snapshot **state) {
-    (void)inst;
-    if (state) {
-        free(*state);
-        *state = NULL;
-    }
+/* *state == NULL is a no-op, as the standard says. */
+Status cosim_free_state(Instance *inst, const char *fn, Snapshot **state) {
+    Snapshot **link;
+    if (!cosim_pointer_ok(inst, fn, "FMUstate", state)) return STATUS_ERROR;
+    if (!*state) return STATUS_OK;
+    for (link = &inst->states; *link && *link != *state; link = &(*link)->next) {}
+    if (!*link) return cosim_invalid(inst, "%s: the FMU state is not one of this instance's", fn);
+    *link = (*state)->next;
+    free(*state);
+    *state = NULL;
     return STATUS_OK;
 }
 
-/* Serialized form: the instantiation token, then the snapshot bytes. A state
- * from another model or another build is refused rather than misread. */
+/* Serialized form: the instantiation token, a checksum of the payload, then
+ * the payload. A state from another model or another build, or damaged on
+ * its way, is refused rather than misread. */
 #define TOKEN_BYTES 64
+#define SUM_BYTES 8
+#define SERIALIZED_SIZE (TOKEN_BYTES + SUM_BYTES + sizeof(Payload))
 
-size_t cosim_serialized_size(void) { return TOKEN_BYTES + sizeof(Snapshot); }
+/* FNV-1a: cheap, and enough to catch damage (this is no defence against forgery) */
+static uint64_t checksum(const unsigned char *bytes, size_t n) {
+    uint64_t h = 14695981039346656037u;
+    size_t i;
+    for (i = 0; i < n; i++) h = (h ^ bytes[i]) * 1099511628211u;
+    return h;
+}
 
-Status cosim_serialize(Instance *inst, const Snapshot *state, char *bytes, size_t size) {
-    if (!state || size != cosim_serialized_size()) {
-        cosim_error(inst, "SerializeFMUState: buffer of %zu bytes, expected %zu", size, cosim_serialized_size());
-        return fail(inst);
-    }
+Status cosim_serialized_size(Instance *inst, const char *fn, const Snapshot *state, size_t *size) {
+    if (!state_ok(inst, fn, state) || !cosim_pointer_ok(inst, fn, "size", size)) return STATUS_ERROR;
+    *size = SERIALIZED_SIZE;
+    return STATUS_OK;
+}
+
+Status cosim_serialize(Instance *inst, const char *fn, const Snapshot *state, char *bytes, size_t size) {
+    uint64_t sum;
+    if (!state_ok(inst, fn, state) || !cosim_array_ok(inst, fn, "serializedState", bytes, size, 1))
+        return STATUS_ERROR;
+    if (size != SERIALIZED_SIZE)
+        return cosim_invalid(inst, "%s: buffer of %zu bytes, expected %zu", fn, size, (size_t)SERIALIZED_SIZE);
     memset(bytes, 0, TOKEN_BYTES);
     strncpy(bytes, MODEL_TOKEN, TOKEN_BYTES - 1);
-    memcpy(bytes + TOKEN_BYTES, state, sizeof *state);
+    memcpy(bytes + TOKEN_BYTES + SUM_BYTES, &state->p, sizeof state->p);
+    sum = checksum((const unsigned char *)bytes + TOKEN_BYTES + SUM_BYTES, sizeof state->p);
+    memcpy(bytes + TOKEN_BYTES, &sum, SUM_BYTES);
     return STATUS_OK;
 }
 
-Status cosim_deserialize(Instance *inst, const char *bytes, size_t size, Snapshot **state) {
-    if (size != cosim_serialized_size() || strncmp(bytes, MODEL_TOKEN, TOKEN_BYTES) != 0) {
-        cosim_error(inst, "DeserializeFMUState: the %zu bytes are not a serialized state of this build of %s",
-                    size, MODEL_IDENTIFIER);
-        return fail(inst);
-    }
-    if (!*state) *state = malloc(sizeof **state);
-    if (!*state) {
-        cosim_error(inst, "DeserializeFMUState: out of memory");
-        return fail(inst);
-    }
-    memcpy(*state, bytes + TOKEN_BYTES, sizeof **state);
+Status cosim_deserialize(Instance *inst, const char *fn, const char *bytes, size_t size, Snapshot **state) {
+    Payload p;
+    uint64_t sum;
+    Snapshot *s;
+    if (!cosim_array_ok(inst, fn, "serializedState", bytes, size, 1) ||
+        !cosim_pointer_ok(inst, fn, "FMUstate", state))
+        return STATUS_ERROR;
+    if (size != SERIALIZED_SIZE || strncmp(bytes, MODEL_TOKEN, TOKEN_BYTES) != 0)
+        return cosim_invalid(inst, "%s: the %zu bytes are not a serialized state of this build of %s", fn, size,
+                             MODEL_IDENTIFIER);
+    memcpy(&sum, bytes + TOKEN_BYTES, SUM_BYTES);
+    memcpy(&p, bytes + TOKEN_BYTES + SUM_BYTES, sizeof p);
+    if (sum != checksum((const unsigned char *)bytes + TOKEN_BYTES + SUM_BYTES, sizeof p))
+        return cosim_invalid(inst, "%s: the serialized state is corrupted (checksum mismatch)", fn);
+    if (!(p.mode & (SNAPSHOT_MODES | MODE_ERROR)) || (p.mode & (p.mode - 1)))
+        return cosim_invalid(inst, "%s: the serialized state holds no valid mode (%d)", fn, (int)p.mode);
+    if (!(s = writable_state(inst, fn, state))) return STATUS_ERROR;
+    s->p = p;
     return STATUS_OK;
 }

@@ -45,6 +45,12 @@ typedef enum {
 } Mode;
 
 typedef struct Instance Instance;
+typedef struct Snapshot Snapshot;
+
+/* The log categories modelDescription.xml declares (fmubuild/description.py
+ * LOG_CATEGORIES, same order); each can be switched on and off on its own. */
+typedef enum { LOG_WARNING, LOG_ERROR, LOG_ALL, LOG_N_CATEGORIES } LogCategory;
+extern const char *const COSIM_LOG_CATEGORIES[LOG_N_CATEGORIES];
 
 /* How the version layer hands a finished message to the importer. */
 typedef void (*LogSink)(const Instance *inst, Status status, const char *category, const char *message);
@@ -55,13 +61,14 @@ struct Instance {
     char *name;
     char *resource_location;
     Mode mode;
-    bool logging_on;
+    bool log_on[LOG_N_CATEGORIES];
     LogSink sink;
     void *env;              /* componentEnvironment / instanceEnvironment */
     void *log_callback;     /* the importer's logger, called by sink */
     double start_time;
     bool outputs_stale;     /* inputs or parameters changed since outputs were computed */
     bool terminate;         /* set by a model's do_step: it asks the importer to end the simulation */
+    Snapshot *states;       /* the FMU states this instance handed out, so a foreign one is refused */
     ModelData m;
 };
 
@@ -84,15 +91,26 @@ Status cosim_get(Instance *inst, const char *fn, VarType type, const uint32_t vr
 Status cosim_set(Instance *inst, const char *fn, VarType type, const uint32_t vr[], size_t n, const void *values);
 Status cosim_not_supported(Instance *inst, const char *fn);
 bool cosim_allowed(Instance *inst, const char *fn, int modes);
+Status cosim_set_debug_logging(Instance *inst, const char *fn, bool on, size_t n, const char *const categories[]);
+
+/* Argument checks of the version layers. Each logs and moves the instance to
+ * the error mode when the argument is unusable; a NULL instance cannot log
+ * and is only refused (every core function returns STATUS_ERROR for it). */
+bool cosim_pointer_ok(Instance *inst, const char *fn, const char *arg, const void *p);
+bool cosim_array_ok(Instance *inst, const char *fn, const char *arg, const void *p, size_t n, size_t element_size);
+Status cosim_invalid(Instance *inst, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
 
 /* FMU state snapshots: the whole instance data is plain memory. */
-typedef struct Snapshot Snapshot;
-Status cosim_get_state(Instance *inst, Snapshot **state);
-Status cosim_set_state(Instance *inst, const Snapshot *state);
-Status cosim_free_state(Instance *inst, Snapshot **state);
-size_t cosim_serialized_size(void);
-Status cosim_serialize(Instance *inst, const Snapshot *state, char *bytes, size_t size);
-Status cosim_deserialize(Instance *inst, const char *bytes, size_t size, Snapshot **state);
+Status cosim_get_state(Instance *inst, const char *fn, Snapshot **state);
+Status cosim_set_state(Instance *inst, const char *fn, const Snapshot *state);
+Status cosim_free_state(Instance *inst, const char *fn, Snapshot **state);
+Status cosim_serialized_size(Instance *inst, const char *fn, const Snapshot *state, size_t *size);
+Status cosim_serialize(Instance *inst, const char *fn, const Snapshot *state, char *bytes, size_t size);
+Status cosim_deserialize(Instance *inst, const char *fn, const char *bytes, size_t size, Snapshot **state);
 
 void cosim_log(const Instance *inst, Status status, const char *category, const char *fmt, ...)
 #if defined(__GNUC__)

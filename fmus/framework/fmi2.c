@@ -1,4 +1,6 @@
-/* FMI 2.0 co-simulation entry points: a literal translation onto cosim.c. */
+/* FMI 2.0 co-simulation entry points: a literal translation onto cosim.c.
+ * The core refuses a NULL instance and NULL arrays; this layer checks only
+ * what it reads or writes itself. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -17,23 +19,15 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    size_t i;
-    for (i = 0; i < nCategories; i++) {
-        const char *cat = categories[i];
-        if (strcmp(cat, "logStatusWarning") && strcmp(cat, "logStatusError") && strcmp(cat, "logAll")) {
-            cosim_error(INST, "fmi2SetDebugLogging: unknown log category \"%s\"", cat);
-            return fmi2Error;
-        }
-    }
-    INST->logging_on = loggingOn ? true : false;
-    return fmi2OK;
+    return (fmi2Status)cosim_set_debug_logging(INST, "fmi2SetDebugLogging", loggingOn != fmi2False, nCategories,
+                                               categories);
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Instance *inst;
-    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;  /* no logger: run silent */
     void *env = functions ? functions->componentEnvironment : NULL;
     (void)visible;
     if (fmuType != fmi2CoSimulation) {
@@ -52,13 +46,14 @@ void fmi2FreeInstance(fmi2Component c) { cosim_free(INST); }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    if (!cosim_allowed(INST, "fmi2SetupExperiment", MODE_INSTANTIATED)) return fmi2Error;
+    if (!cosim_allowed(INST, "fmi2SetupExperiment", MODE_INSTANTIATED)) return fmi2Error;  /* also c == NULL */
     INST->start_time = startTime;
     INST->m.v.time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    if (!c) return fmi2Error;
     return (fmi2Status)cosim_enter_initialization(INST, INST->start_time);
 }
 
@@ -74,19 +69,33 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     return (fmi2Status)cosim_get(INST, "fmi2GetInteger", TYPE_INTEGER, vr, nvr, value);
 }
 
+/* fmi2Boolean is an int, the core's a bool: convert through a buffer, all or nothing */
+static bool *bool_buffer(Instance *inst, const char *fn, const fmi2ValueReference vr[], size_t nvr,
+                         const void *value) {
+    bool *b;
+    if (!cosim_array_ok(inst, fn, "vr", vr, nvr, sizeof *vr) ||
+        !cosim_array_ok(inst, fn, "value", value, nvr, sizeof(fmi2Boolean)))
+        return NULL;
+    b = calloc(nvr ? nvr : 1, sizeof *b);
+    if (!b) cosim_invalid(inst, "%s: out of memory", fn);
+    return b;
+}
+
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     size_t i;
-    fmi2Status status = fmi2OK;
-    for (i = 0; i < nvr && status == fmi2OK; i++) {  /* fmi2Boolean is an int, the core's a bool */
-        bool b = false;
-        status = (fmi2Status)cosim_get(INST, "fmi2GetBoolean", TYPE_BOOLEAN, &vr[i], 1, &b);
-        value[i] = b ? fmi2True : fmi2False;
-    }
+    fmi2Status status;
+    bool *b = bool_buffer(INST, "fmi2GetBoolean", vr, nvr, value);
+    if (!b) return fmi2Error;
+    status = (fmi2Status)cosim_get(INST, "fmi2GetBoolean", TYPE_BOOLEAN, vr, nvr, b);
+    if (status == fmi2OK)
+        for (i = 0; i < nvr; i++) value[i] = b[i] ? fmi2True : fmi2False;
+    free(b);
     return status;
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     (void)vr; (void)value;
+    if (!c) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     return (fmi2Status)cosim_not_supported(INST, "fmi2GetString");
 }
@@ -101,45 +110,47 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     size_t i;
-    fmi2Status status = fmi2OK;
-    for (i = 0; i < nvr && status == fmi2OK; i++) {
-        bool b = value[i] != fmi2False;
-        status = (fmi2Status)cosim_set(INST, "fmi2SetBoolean", TYPE_BOOLEAN, &vr[i], 1, &b);
-    }
+    fmi2Status status;
+    bool *b = bool_buffer(INST, "fmi2SetBoolean", vr, nvr, value);
+    if (!b) return fmi2Error;
+    for (i = 0; i < nvr; i++) b[i] = value[i] != fmi2False;
+    status = (fmi2Status)cosim_set(INST, "fmi2SetBoolean", TYPE_BOOLEAN, vr, nvr, b);
+    free(b);
     return status;
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     (void)vr; (void)value;
+    if (!c) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     return (fmi2Status)cosim_not_supported(INST, "fmi2SetString");
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    return (fmi2Status)cosim_get_state(INST, (Snapshot **)FMUstate);
+    return (fmi2Status)cosim_get_state(INST, "fmi2GetFMUstate", (Snapshot **)FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    return (fmi2Status)cosim_set_state(INST, (const Snapshot *)FMUstate);
+    return (fmi2Status)cosim_set_state(INST, "fmi2SetFMUstate", (const Snapshot *)FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    return (fmi2Status)cosim_free_state(INST, (Snapshot **)FMUstate);
+    return (fmi2Status)cosim_free_state(INST, "fmi2FreeFMUstate", (Snapshot **)FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    (void)c; (void)FMUstate;
-    *size = cosim_serialized_size();
-    return fmi2OK;
+    return (fmi2Status)cosim_serialized_size(INST, "fmi2SerializedFMUstateSize", (const Snapshot *)FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    return (fmi2Status)cosim_serialize(INST, (const Snapshot *)FMUstate, serializedState, size);
+    return (fmi2Status)cosim_serialize(INST, "fmi2SerializeFMUstate", (const Snapshot *)FMUstate, serializedState,
+                                       size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    return (fmi2Status)cosim_deserialize(INST, serializedState, size, (Snapshot **)FMUstate);
+    return (fmi2Status)cosim_deserialize(INST, "fmi2DeSerializeFMUstate", serializedState, size,
+                                         (Snapshot **)FMUstate);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
@@ -166,6 +177,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     fmi2Status status;
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!c) return fmi2Error;
     status = (fmi2Status)cosim_do_step(INST, currentCommunicationPoint, communicationStepSize);
     /* FMI 2.0 has no terminate flag: discard, and fmi2GetBooleanStatus(fmi2Terminated) says why */
     return status == fmi2OK && INST->terminate ? fmi2Discard : status;
@@ -180,8 +192,11 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     /* the one status a master commonly asks for: the time of the last successful step */
+    if (!c) return fmi2Error;
     if (s == fmi2LastSuccessfulTime) {
-        if (!cosim_allowed(INST, "fmi2GetRealStatus", MODE_STEP | MODE_TERMINATED)) return fmi2Error;
+        if (!cosim_pointer_ok(INST, "fmi2GetRealStatus", "value", value) ||
+            !cosim_allowed(INST, "fmi2GetRealStatus", MODE_STEP | MODE_TERMINATED))
+            return fmi2Error;
         *value = INST->m.v.time;
         return fmi2OK;
     }
@@ -191,7 +206,9 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
     (void)s; (void)value; return no_status(c, "fmi2GetIntegerStatus");
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    if (!c) return fmi2Error;
     if (s == fmi2Terminated) {
+        if (!cosim_pointer_ok(INST, "fmi2GetBooleanStatus", "value", value)) return fmi2Error;
         *value = INST->terminate ? fmi2True : fmi2False;
         return fmi2OK;
     }

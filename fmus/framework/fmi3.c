@@ -1,6 +1,8 @@
 /* FMI 3.0 co-simulation entry points: a literal translation onto cosim.c.
  * Only Float64, Int32 and Boolean variables exist; the other types, model
- * exchange, scheduled execution and clocks answer "not supported". */
+ * exchange, scheduled execution and clocks answer "not supported". The core
+ * refuses a NULL instance and NULL arrays; this layer checks only what it
+ * reads or writes itself. */
 #include <string.h>
 
 #include "fmi3Functions.h"
@@ -21,16 +23,7 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
-    size_t i;
-    for (i = 0; i < nCategories; i++) {
-        const char *cat = categories[i];
-        if (strcmp(cat, "logStatusWarning") && strcmp(cat, "logStatusError") && strcmp(cat, "logAll")) {
-            cosim_error(INST, "fmi3SetDebugLogging: unknown log category \"%s\"", cat);
-            return fmi3Error;
-        }
-    }
-    INST->logging_on = loggingOn;
-    return fmi3OK;
+    return (fmi3Status)cosim_set_debug_logging(INST, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
@@ -51,8 +44,13 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3InstanceEnvironment instanceEnvironment,
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables;
-    (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    (void)visible; (void)earlyReturnAllowed; (void)intermediateUpdate;
+    if (nRequiredIntermediateVariables > 0 && !requiredIntermediateVariables) {
+        if (logMessage)
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                       "fmi3InstantiateCoSimulation: requiredIntermediateVariables is NULL with a non-zero count");
+        return NULL;
+    }
     if (eventModeUsed) {
         if (logMessage)
             logMessage(instanceEnvironment, fmi3Error, "logStatusError",
@@ -90,35 +88,43 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return unsupported(instan
 fmi3Status fmi3Terminate(fmi3Instance instance) { return (fmi3Status)cosim_terminate(INST); }
 fmi3Status fmi3Reset(fmi3Instance instance) { return (fmi3Status)cosim_reset(INST); }
 
+/* Every variable is a scalar, so a call passes exactly one value per value reference. */
+static bool scalars(fmi3Instance instance, const char *fn, size_t nvr, size_t nValues) {
+    if (!instance) return false;
+    if (nValues == nvr) return true;
+    cosim_invalid(INST, "%s: nValues = %zu for %zu value references of scalar variables", fn, nValues, nvr);
+    return false;
+}
+
 /* The types the models use. */
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
                           size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3GetFloat64", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_get(INST, "fmi3GetFloat64", TYPE_REAL, vr, nvr, values);
 }
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[],
                         size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3GetInt32", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_get(INST, "fmi3GetInt32", TYPE_INTEGER, vr, nvr, values);
 }
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
                           size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3GetBoolean", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_get(INST, "fmi3GetBoolean", TYPE_BOOLEAN, vr, nvr, values);
 }
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3SetFloat64", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_set(INST, "fmi3SetFloat64", TYPE_REAL, vr, nvr, values);
 }
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[],
                         size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3SetInt32", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_set(INST, "fmi3SetInt32", TYPE_INTEGER, vr, nvr, values);
 }
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Boolean values[], size_t nValues) {
-    (void)nValues;
+    if (!scalars(instance, "fmi3SetBoolean", nvr, nValues)) return fmi3Error;
     return (fmi3Status)cosim_set(INST, "fmi3SetBoolean", TYPE_BOOLEAN, vr, nvr, values);
 }
 
@@ -127,13 +133,13 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     fmi3Status NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, T values[],     \
                     size_t nValues) {                                                                 \
         (void)vr; (void)values; (void)nValues;                                                        \
-        return nvr == 0 ? fmi3OK : unsupported(instance, #NAME);                                      \
+        return nvr == 0 && instance ? fmi3OK : unsupported(instance, #NAME);                          \
     }
 #define NO_SETTER(NAME, T)                                                                              \
     fmi3Status NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const T values[], \
                     size_t nValues) {                                                                 \
         (void)vr; (void)values; (void)nValues;                                                        \
-        return nvr == 0 ? fmi3OK : unsupported(instance, #NAME);                                      \
+        return nvr == 0 && instance ? fmi3OK : unsupported(instance, #NAME);                          \
     }
 NO_GETTER(fmi3GetFloat32, fmi3Float32)
 NO_GETTER(fmi3GetInt8, fmi3Int8)
@@ -157,20 +163,20 @@ NO_SETTER(fmi3SetString, fmi3String)
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
                          fmi3Binary values[], size_t nValues) {
     (void)vr; (void)valueSizes; (void)values; (void)nValues;
-    return nvr == 0 ? fmi3OK : unsupported(instance, "fmi3GetBinary");
+    return nvr == 0 && instance ? fmi3OK : unsupported(instance, "fmi3GetBinary");
 }
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
     (void)vr; (void)valueSizes; (void)values; (void)nValues;
-    return nvr == 0 ? fmi3OK : unsupported(instance, "fmi3SetBinary");
+    return nvr == 0 && instance ? fmi3OK : unsupported(instance, "fmi3SetBinary");
 }
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock values[]) {
     (void)vr; (void)values;
-    return nvr == 0 ? fmi3OK : unsupported(instance, "fmi3GetClock");
+    return nvr == 0 && instance ? fmi3OK : unsupported(instance, "fmi3GetClock");
 }
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[]) {
     (void)vr; (void)values;
-    return nvr == 0 ? fmi3OK : unsupported(instance, "fmi3SetClock");
+    return nvr == 0 && instance ? fmi3OK : unsupported(instance, "fmi3SetClock");
 }
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference vr, size_t *n) {
@@ -187,26 +193,26 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    return (fmi3Status)cosim_get_state(INST, (Snapshot **)FMUState);
+    return (fmi3Status)cosim_get_state(INST, "fmi3GetFMUState", (Snapshot **)FMUState);
 }
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    return (fmi3Status)cosim_set_state(INST, (const Snapshot *)FMUState);
+    return (fmi3Status)cosim_set_state(INST, "fmi3SetFMUState", (const Snapshot *)FMUState);
 }
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    return (fmi3Status)cosim_free_state(INST, (Snapshot **)FMUState);
+    return (fmi3Status)cosim_free_state(INST, "fmi3FreeFMUState", (Snapshot **)FMUState);
 }
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    (void)instance; (void)FMUState;
-    *size = cosim_serialized_size();
-    return fmi3OK;
+    return (fmi3Status)cosim_serialized_size(INST, "fmi3SerializedFMUStateSize", (const Snapshot *)FMUState, size);
 }
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
-    return (fmi3Status)cosim_serialize(INST, (const Snapshot *)FMUState, (char *)serializedState, size);
+    return (fmi3Status)cosim_serialize(INST, "fmi3SerializeFMUState", (const Snapshot *)FMUState,
+                                       (char *)serializedState, size);
 }
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    return (fmi3Status)cosim_deserialize(INST, (const char *)serializedState, size, (Snapshot **)FMUState);
+    return (fmi3Status)cosim_deserialize(INST, "fmi3DeserializeFMUState", (const char *)serializedState, size,
+                                         (Snapshot **)FMUState);
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
@@ -342,6 +348,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Float64 *lastSuccessfulTime) {
     fmi3Status status;
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!cosim_pointer_ok(INST, "fmi3DoStep", "eventHandlingNeeded", eventHandlingNeeded) ||
+        !cosim_pointer_ok(INST, "fmi3DoStep", "terminateSimulation", terminateSimulation) ||
+        !cosim_pointer_ok(INST, "fmi3DoStep", "earlyReturn", earlyReturn) ||
+        !cosim_pointer_ok(INST, "fmi3DoStep", "lastSuccessfulTime", lastSuccessfulTime))
+        return fmi3Error;  /* also instance == NULL */
     status = (fmi3Status)cosim_do_step(INST, currentCommunicationPoint, communicationStepSize);
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = INST->terminate;

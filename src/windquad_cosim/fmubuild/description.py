@@ -8,9 +8,10 @@ import xml.etree.ElementTree as ET
 from .. import __version__
 from .declaration import ModelDeclaration, Variable
 
+# the C framework declares the same, in this order (COSIM_LOG_CATEGORIES in cosim.c)
 LOG_CATEGORIES = {
     "logStatusWarning": "Warnings",
-    "logStatusError": "Errors: rejected values, illegal call sequences (always reported)",
+    "logStatusError": "Errors: rejected values, illegal call sequences (on unless switched off by name)",
     "logAll": "Debug messages",
 }
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
