@@ -130,6 +130,26 @@ Status cosim_set_debug_logging(Instance *inst, const char *fn, bool on, size_t n
     return STATUS_OK;
 }
 
+/* Event times: t has reached t_event when t >= t_event - tol, with
+ *   tol = 1e-9 max(1, |t|), at most a quarter of the step being taken.
+ * An importer that adds up n steps is off by about n ulp(t) <= 1e-10 |t| for
+ * up to a million steps, well inside 1e-9 |t|; the cap keeps an event from
+ * being taken a step early however small the steps are (before the first
+ * step, in initialization, only the relative part applies). */
+double cosim_time_tolerance(const Instance *inst, double t) {
+    double tol = 1e-9 * fmax(1.0, fabs(t));
+    return inst && inst->step > 0.0 ? fmin(tol, 0.25 * inst->step) : tol;
+}
+
+bool cosim_reached(const Instance *inst, double t, double t_event) {
+    return t >= t_event - cosim_time_tolerance(inst, t);
+}
+
+double cosim_grid(const Instance *inst, double t, double t0, double period) {
+    double x = (t - t0) / period, k = round(x);
+    return fabs(x - k) * period <= cosim_time_tolerance(inst, t) ? k : x;
+}
+
 static char *copy_string(const char *s) {
     char *copy = malloc(strlen(s) + 1);
     if (copy) strcpy(copy, s);
@@ -153,6 +173,7 @@ static void set_start_values(Instance *inst) {
         }
     }
     inst->m.v.time = inst->start_time;
+    inst->step = 0.0;
     inst->outputs_stale = true;
 }
 
@@ -220,6 +241,7 @@ Status cosim_enter_initialization(Instance *inst, double start_time) {
     }
     inst->start_time = start_time;
     inst->m.v.time = start_time;
+    inst->step = 0.0;
     inst->outputs_stale = true;
     inst->mode = MODE_INITIALIZATION;
     cosim_debug(inst, "EnterInitializationMode at t=%.17g", start_time);
@@ -231,7 +253,7 @@ static Status refresh_outputs(Instance *inst) {
     if (!inst->outputs_stale) return STATUS_OK;
     if (inst->mode == MODE_INITIALIZATION && model_initialize(inst, &inst->m) != STATUS_OK) return fail(inst);
     if (inst->mode & (MODE_INITIALIZATION | MODE_STEP)) {
-        model_calculate_outputs(&inst->m, inst->m.v.time);
+        model_calculate_outputs(inst, &inst->m, inst->m.v.time);
         inst->outputs_stale = false;
     }
     return STATUS_OK;
@@ -259,6 +281,7 @@ Status cosim_do_step(Instance *inst, double t, double h) {
         cosim_error(inst, "DoStep: currentCommunicationPoint %.17g is not the FMU's time %.17g", t, now);
         return fail(inst);
     }
+    inst->step = h;
     status = model_do_step(inst, &inst->m, t, h);
     if (status >= STATUS_ERROR) return fail(inst);
     inst->m.v.time = t + h;
@@ -401,6 +424,7 @@ Status cosim_set(Instance *inst, const char *fn, VarType type, const uint32_t vr
 typedef struct {
     Mode mode;
     double start_time;
+    double step;
     bool outputs_stale;
     ModelData m;
 } Payload;
@@ -464,6 +488,7 @@ Status cosim_get_state(Instance *inst, const char *fn, Snapshot **state) {
     if (!(s = writable_state(inst, fn, state))) return STATUS_ERROR;
     s->p.mode = inst->mode;
     s->p.start_time = inst->start_time;
+    s->p.step = inst->step;
     s->p.outputs_stale = inst->outputs_stale;
     s->p.m = inst->m;
     return STATUS_OK;
@@ -474,6 +499,7 @@ Status cosim_set_state(Instance *inst, const char *fn, const Snapshot *state) {
     if (!state_ok(inst, fn, state)) return STATUS_ERROR;
     inst->mode = state->p.mode;
     inst->start_time = state->p.start_time;
+    inst->step = state->p.step;
     inst->outputs_stale = state->p.outputs_stale;
     inst->m = state->p.m;
     return STATUS_OK;

@@ -66,6 +66,7 @@ struct Instance {
     void *env;              /* componentEnvironment / instanceEnvironment */
     void *log_callback;     /* the importer's logger, called by sink */
     double start_time;
+    double step;            /* communication step size being taken (last taken; 0 before the first) */
     bool outputs_stale;     /* inputs or parameters changed since outputs were computed */
     bool terminate;         /* set by a model's do_step: it asks the importer to end the simulation */
     Snapshot *states;       /* the FMU states this instance handed out, so a foreign one is refused */
@@ -104,6 +105,16 @@ Status cosim_invalid(Instance *inst, const char *fmt, ...)
 #endif
     ;
 
+/* Event times. An importer that adds up its steps (t += h) reaches t = 20 as
+ * 19.9999999999998, so every comparison of the FMU time with an event or
+ * sample instant allows for that rounding: see cosim_time_tolerance in cosim.c. */
+double cosim_time_tolerance(const Instance *inst, double t);
+bool cosim_reached(const Instance *inst, double t, double t_event);  /* t >= t_event, tolerantly */
+/* (t - t0) / period, rounded to the integer k when t is within the tolerance
+ * of the instant t0 + k period: floor() of it is the last instant reached by
+ * t, ceil() the number of instants (k >= 0) before t. */
+double cosim_grid(const Instance *inst, double t, double t0, double period);
+
 /* FMU state snapshots: the whole instance data is plain memory. */
 Status cosim_get_state(Instance *inst, const char *fn, Snapshot **state);
 Status cosim_set_state(Instance *inst, const char *fn, const Snapshot *state);
@@ -122,7 +133,7 @@ void cosim_log(const Instance *inst, Status status, const char *category, const 
 
 /* Implemented by each model (model.c). Each returns STATUS_OK or logs why not. */
 Status model_initialize(Instance *inst, ModelData *m); /* internal states from parameters at start time */
-void model_calculate_outputs(ModelData *m, double t);  /* outputs from states and inputs at time t */
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t); /* outputs from states and inputs at t */
 Status model_do_step(Instance *inst, ModelData *m, double t, double h); /* advance the states from t to t + h */
 
 #endif

@@ -90,12 +90,11 @@ Status model_initialize(Instance *inst, ModelData *m) {
 }
 
 /* every sample t_k = start + k h_c before t + h, with the inputs held over the step.
- * The count comes from the sample index with a tolerance relative to it, so an
- * importer that adds up its time (t += h) takes neither two samples in one
- * step nor none after many steps (as the wind model does for turbulence). */
+ * The instants are compared with the framework's tolerance, so an importer
+ * that adds up its time (t += h) takes neither two samples in one step nor
+ * none after many steps (as the wind model does for turbulence). */
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
-    const double x = (t + h - inst->start_time) / m->v.h_c;
-    const int64_t n = (int64_t)ceil(x - 1e-9 * fmax(1.0, x));
+    const int64_t n = (int64_t)ceil(cosim_grid(inst, t + h, inst->start_time, m->v.h_c));
     if (n - m->k > 1 && !m->warned_held) {
         cosim_log(inst, STATUS_WARNING, "logStatusWarning",
                   "%lld samples of h_c = %g s in one communication step of %g s at t = %g s: they all see "
@@ -110,7 +109,8 @@ Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
     return STATUS_OK;
 }
 
-void model_calculate_outputs(ModelData *m, double t) {
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
+    (void)inst;
     (void)m;
     (void)t;
 }

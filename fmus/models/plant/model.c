@@ -29,7 +29,8 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
-void model_calculate_outputs(ModelData *m, double t) {
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
+    (void)inst;
     Variables *v = &m->v;
     (void)t;
     v->x = m->s[S_X];

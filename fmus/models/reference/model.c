@@ -14,7 +14,8 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
-void model_calculate_outputs(ModelData *m, double t) {
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
+    (void)inst;
     Variables *v = &m->v;
     double w = v->V / v->R;  /* angular rate of the circle and figure-eight */
     double px = 0.0, py = 0.0, vx = 0.0, vy = 0.0, ax = 0.0, ay = 0.0;

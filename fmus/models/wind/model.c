@@ -7,12 +7,10 @@
 
 static const double PI = 3.14159265358979323846;
 
-/* Sample k holds on [t_start + k T, t_start + (k+1) T). The tolerance is relative
- * to k because the importer's time is usually a sum of steps whose rounding
- * grows with t (after 17000 steps of 10 ms it exceeds 1e-9 T). */
-static int64_t sample_index(const ModelData *m, double t) {
-    double x = (t - m->t_start) / m->v.h_turb;
-    return (int64_t)floor(x + 1e-9 * fmax(1.0, x));
+/* Sample k holds on [t_start + k T, t_start + (k+1) T), its start reached
+ * with the framework's tolerance for an importer that adds up its time. */
+static int64_t sample_index(const Instance *inst, const ModelData *m, double t) {
+    return (int64_t)floor(cosim_grid(inst, t, m->t_start, m->v.h_turb));
 }
 
 /* 1 - e^-x (1 + x + x^2/2), the regularised incomplete gamma P(3, x): the
@@ -82,18 +80,22 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
-static double gust(double A, double t, double t_g, double d_g) {
-    if (t < t_g || t > t_g + d_g) return 0.0;
+/* The 1-cosine gust on [t_g, t_g + d_g]: zero at both ends, so the tolerance
+ * of the window only keeps rounding from adding a spurious 1e-30 or so. */
+static double gust(const Instance *inst, double A, double t, double t_g, double d_g) {
+    if (!cosim_reached(inst, t, t_g) || cosim_reached(inst, t, t_g + d_g)) return 0.0;
     return 0.5 * A * (1.0 - cos(2.0 * PI * (t - t_g) / d_g));
 }
 
-void model_calculate_outputs(ModelData *m, double t) {
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
     Variables *v = &m->v;
-    bool after = t >= v->t_change;
+    bool after = cosim_reached(inst, t, v->t_change);  /* t = 20 may arrive as 19.9999999999998 */
     v->static_x = after ? v->w1_x : v->w0_x;  /* W_o: what the adaptive law can estimate */
     v->static_y = after ? v->w1_y : v->w0_y;
-    v->wind_x = (after ? v->w1_x : v->w0_x) + v->a_x * sin(v->om_x * t + v->ph_x) + gust(v->gust_x, t, v->t_g, v->d_g);
-    v->wind_y = (after ? v->w1_y : v->w0_y) + v->a_y * sin(v->om_y * t + v->ph_y) + gust(v->gust_y, t, v->t_g, v->d_g);
+    v->wind_x = (after ? v->w1_x : v->w0_x) + v->a_x * sin(v->om_x * t + v->ph_x) +
+                gust(inst, v->gust_x, t, v->t_g, v->d_g);
+    v->wind_y = (after ? v->w1_y : v->w0_y) + v->a_y * sin(v->om_y * t + v->ph_y) +
+                gust(inst, v->gust_y, t, v->t_g, v->d_g);
     if (v->sigma_u > 0.0) v->wind_x += m->u;  /* longitudinal component on x */
     if (v->sigma_v > 0.0) v->wind_y += m->c[0] * m->xl[0] + m->c[1] * m->xl[1];  /* lateral on y */
     v->wind_z = 0.0;
@@ -101,8 +103,7 @@ void model_calculate_outputs(ModelData *m, double t) {
 
 /* Bring the turbulence to the sample that holds at t + h, one period at a time. */
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
-    int64_t target = sample_index(m, t + h);
-    (void)inst;
+    int64_t target = sample_index(inst, m, t + h);
     while (m->k < target) advance(m);
     return STATUS_OK;
 }

@@ -8,16 +8,19 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
-void model_calculate_outputs(ModelData *m, double t) { m->v.y = t; }
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
+    (void)inst;
+    m->v.y = t;
+}
 
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
     (void)h;
-    if (t >= m->v.fault_time && m->v.mode == 3) inst->terminate = true;  /* a polite end */
-    if (t >= m->v.fault_time && m->v.mode == 1) {
+    if (cosim_reached(inst, t, m->v.fault_time) && m->v.mode == 3) inst->terminate = true;  /* a polite end */
+    if (cosim_reached(inst, t, m->v.fault_time) && m->v.mode == 1) {
         volatile int *nowhere = NULL;
         *nowhere = 1;  /* a real segmentation fault */
     }
-    if (t >= m->v.fault_time && m->v.mode == 2) {
+    if (cosim_reached(inst, t, m->v.fault_time) && m->v.mode == 2) {
         volatile int spin = 1;
         while (spin) {
         }

@@ -8,17 +8,18 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
-void model_calculate_outputs(ModelData *m, double t) {
+void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
+    (void)inst;
     (void)t;
     m->v.x = m->x;
 }
 
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
-    if (m->v.fail_at >= 0.0 && t >= m->v.fail_at - 1e-12) {
+    if (m->v.fail_at >= 0.0 && cosim_reached(inst, t, m->v.fail_at)) {
         cosim_error(inst, "integrator: injected failure at t=%g (fail_at=%g)", t, m->v.fail_at);
         return STATUS_ERROR;
     }
-    if (m->v.discard_at >= 0.0 && t >= m->v.discard_at - 1e-12) {
+    if (m->v.discard_at >= 0.0 && cosim_reached(inst, t, m->v.discard_at)) {
         cosim_log(inst, STATUS_DISCARD, "logStatusWarning", "integrator: injected discard at t=%g (discard_at=%g)",
                   t, m->v.discard_at);
         return STATUS_DISCARD;
