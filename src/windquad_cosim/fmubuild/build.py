@@ -8,7 +8,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -16,7 +15,7 @@ import fmpy
 
 from ..errors import BuildError
 from ..paths import FRAMEWORK_DIR
-from . import ccode, description
+from . import ccode, description, reproducible
 from .declaration import load_declaration
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
@@ -78,17 +77,15 @@ def build_fmu(model_dir: Path, version: str, out_dir: Path, force: bool = False)
         binary_dir.mkdir(parents=True)
         library = binary_dir / (decl.identifier + fmpy.sharedLibraryExtension)
         cc = os.environ.get("CC", "cc")
-        cmd = [cc, *CFLAGS, "-I", str(root / "sources"), "-I", str(FMI_HEADERS),
-               *(str(root / "sources" / s) for s in sources), "-o", str(library), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        # relative source names from inside sources/: the temporary directory's
+        # name cannot reach the binary (as __FILE__ or debug paths), so it is the same every build
+        cmd = [cc, *CFLAGS, "-I", ".", "-I", str(FMI_HEADERS), *sources, "-o", str(library.resolve()), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root / "sources")
         if proc.returncode != 0:
             raise BuildError(f"{model_dir.name} (FMI {version}): compiler failed\n{proc.stderr}")
         target.parent.mkdir(parents=True, exist_ok=True)
         partial = target.with_name(f".{target.name}.{os.getpid()}.{id(root)}.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(root).as_posix())
+        reproducible.zip_directory(root, partial)  # same sources, same bytes, whatever the file times
         partial.replace(target)  # never leave a half-written FMU behind
     return target
 

@@ -1,7 +1,7 @@
 """Build the FMUs written in Python (fmus/python/*.py, pythonfmu Fmi2Slave
 subclasses) into <out>/fmi2/<file stem>.fmu with pythonfmu's own command,
-`python -m pythonfmu build -f FILE --dest DEST`. FMI 2.0 only: pythonfmu
-makes no FMI 3.0 FMUs.
+`python -m pythonfmu build -f FILE --dest DEST`, then re-packed
+reproducibly (reproducible.py). FMI 2.0 only: pythonfmu makes no FMI 3.0 FMUs.
 
 Each build runs in a fresh interpreter, so builds of different scripts (or of
 one script changed in between) never see each other's imported modules."""
@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..errors import BuildError
 from ..paths import FMU_SOURCES
+from . import reproducible
 
 PYTHON_FMUS_DIR = FMU_SOURCES / "python"
 
@@ -29,7 +30,7 @@ def _up_to_date(target: Path, script: Path) -> bool:
     if not target.exists():
         return False
     built = target.stat().st_mtime
-    return all(p.stat().st_mtime <= built for p in (script, Path(__file__)))
+    return all(p.stat().st_mtime <= built for p in (script, Path(__file__), Path(reproducible.__file__)))
 
 
 def build_python_fmu(script: Path, out_dir: Path, force: bool = False) -> Path:
@@ -47,6 +48,7 @@ def build_python_fmu(script: Path, out_dir: Path, force: bool = False) -> Path:
     if proc.returncode != 0 or not partial.is_file():
         partial.unlink(missing_ok=True)
         raise BuildError(f"{script.name} (pythonfmu, FMI 2.0): build failed\n{proc.stdout}{proc.stderr}")
+    reproducible.repack_fmu(partial)  # pythonfmu's zip has file times, the clock time and a random GUID
     partial.replace(target)  # never leave a half-written FMU behind
     return target
 
