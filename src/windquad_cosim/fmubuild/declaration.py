@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import DeclarationError
+from ..paths import FRAMEWORK_DIR
 
 TYPES = ("Real", "Integer", "Boolean")
 CAUSALITIES = ("parameter", "input", "output", "local")
@@ -50,7 +51,7 @@ class ModelDeclaration:
         framework and this generator, so a binary never pairs with a
         modelDescription.xml (or a serialized state) of another build."""
         digest = hashlib.sha256(self.identifier.encode())
-        framework = self.directory.parent.parent / "framework"
+        framework = FRAMEWORK_DIR  # the one compiled in, also for a model outside fmus/models (tests/fmus)
         generator = Path(__file__).parent
         for path in [*sorted(self.directory.iterdir()), *self.shared_sources(), *sorted(framework.glob("*.[ch]")),
                      *sorted(generator.glob("*.py"))]:  # a state serialized by another build is refused
