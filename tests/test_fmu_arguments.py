@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from conftest import VERSIONS
 from fmi_api import Function, functions
@@ -322,3 +323,11 @@ def test_serialize_into_a_wrong_size_buffer_is_refused(stepping):
         buf = ctypes.create_string_buffer(max(n, 1))
         assert stepping(names["Serialize"], state, buf, n) == ERROR
         stepping.d.fmu.reset()
+
+
+def test_step_that_does_not_advance_the_time_is_refused(built_fmus, fmi_version):
+    with FmuDriver(built_fmus[(MODEL, fmi_version)]) as d:
+        d.initialize(start_time=1e6)
+        with pytest.raises(FMICallException):
+            d.step(1e-12)  # below the resolution of t = 1e6: t + h == t
+        assert any("does not advance the time" in m for m in d.error_messages())

@@ -281,6 +281,10 @@ Status cosim_do_step(Instance *inst, double t, double h) {
         cosim_error(inst, "DoStep: currentCommunicationPoint %.17g is not the FMU's time %.17g", t, now);
         return fail(inst);
     }
+    if (!(t + h > t) || !isfinite(t + h)) {  /* h below the resolution of t, or t + h overflows */
+        cosim_error(inst, "DoStep: t + h = %.17g + %g does not advance the time to a finite value", t, h);
+        return fail(inst);
+    }
     inst->step = h;
     status = model_do_step(inst, &inst->m, t, h);
     if (status >= STATUS_ERROR) return fail(inst);
@@ -426,6 +430,7 @@ typedef struct {
     double start_time;
     double step;
     bool outputs_stale;
+    bool terminate;
     ModelData m;
 } Payload;
 
@@ -490,6 +495,7 @@ Status cosim_get_state(Instance *inst, const char *fn, Snapshot **state) {
     s->p.start_time = inst->start_time;
     s->p.step = inst->step;
     s->p.outputs_stale = inst->outputs_stale;
+    s->p.terminate = inst->terminate;  /* going back before a step that asked to end undoes the request */
     s->p.m = inst->m;
     return STATUS_OK;
 }
@@ -501,6 +507,7 @@ Status cosim_set_state(Instance *inst, const char *fn, const Snapshot *state) {
     inst->start_time = state->p.start_time;
     inst->step = state->p.step;
     inst->outputs_stale = state->p.outputs_stale;
+    inst->terminate = state->p.terminate;
     inst->m = state->p.m;
     return STATUS_OK;
 }
