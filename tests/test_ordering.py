@@ -72,3 +72,12 @@ def test_a_fixed_order_is_taken_as_given():
     assert order == ["c", "a", "b"]
     order.append("x")  # a copy: the spec keeps its order
     assert spec.master.order == ["c", "a", "b"]
+
+
+def test_the_system_saying_sampled_wins_over_the_declared_variability():
+    spec = spec_of(["a_plant", "b_ctrl"], ["a_plant.x -> b_ctrl.x", "b_ctrl.f -> a_plant.f"])
+    assert gauss_seidel_order(spec, continuous(spec)) == ["a_plant", "b_ctrl"]   # derived: an ordinary loop
+    spec.components["b_ctrl"].sampled = True
+    assert gauss_seidel_order(spec, continuous(spec)) == ["b_ctrl", "a_plant"]   # the system says so
+    spec.components["b_ctrl"].sampled = False
+    assert gauss_seidel_order(spec, continuous(spec, b_ctrl="f")) == ["a_plant", "b_ctrl"]  # also to deny it

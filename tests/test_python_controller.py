@@ -138,6 +138,37 @@ def test_tracks_the_straight_line_and_estimates_the_static_wind(py_fmu):
     assert np.abs(df["controller.tau_psi"]).max() <= 50.0
 
 
+@pytest.fixture(scope="module")
+def continuous_py_fmu(tmp_path_factory, controllers) -> Path:
+    """The template with its outputs declared continuous (pythonfmu's default)."""
+    old = "variability=Fmi2Variability.discrete"
+    text = TEMPLATE.read_text()
+    assert old in text
+    tmp = tmp_path_factory.mktemp("continuous")
+    script = tmp / "controller_continuous.py"
+    script.write_text(text.replace(old, "variability=Fmi2Variability.continuous"))
+    return build_python_fmu(script, tmp / "out")
+
+
+def test_gauss_seidel_order_does_not_depend_on_a_swapped_controllers_declarations(py_fmu, continuous_py_fmu):
+    """The standard wiring says its controller is sampled: a controller that declares its outputs
+    continuous is stepped in the same place, and flies the same flight as the C law."""
+    from windquad_cosim.master.ordering import gauss_seidel_order
+
+    flights = {}
+    for fmu in (py_fmu, continuous_py_fmu):
+        spec = load_system(STRAIGHT_LINE, {"controller.fmu": str(fmu), "master.stop_time": 25.0})
+        with Simulation(spec) as sim:
+            flights[fmu] = sim.run().to_pandas()
+            assert sim.exit_reason.value == "completed", sim.exit_message
+        assert gauss_seidel_order(spec, {(c.source.component, c.source.variable): "continuous"
+                                         for c in spec.connections})[0] == "controller"
+    c = run(STRAIGHT_LINE, {"controller.sliding": False, "controller.heading_ff": False, "master.stop_time": 25.0})
+    for col in ("plant.x", "plant.y", "plant.psi", "controller.v_q", "controller.tau_psi"):
+        np.testing.assert_array_equal(flights[continuous_py_fmu][col], flights[py_fmu][col], err_msg=col)
+        np.testing.assert_allclose(flights[continuous_py_fmu][col], c[col], rtol=0, atol=1e-9, err_msg=col)
+
+
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
     """The template is MODEL.md section 4 with sliding = false, heading_ff = false:
     the C controller with those switches flies the same flight, to rounding."""

@@ -1,9 +1,13 @@
-"""Gauss-Seidel order from the connection graph and the declared variability.
+"""Gauss-Seidel order from the connection graph and the components' sampling.
 
-Sampled components first: a component whose connected outputs are all
-discrete-time (a sampled controller) takes its samples at t, so it must read
-its sources before they step; its command then holds over [t, t+h) for the
-components after it, which is exact for a zero-order-hold controller. The
+Sampled components first: a sampled component (a controller that samples its
+inputs at t and holds its command) must read its sources before they step;
+its command then holds over [t, t+h) for the components after it, which is
+exact for a zero-order-hold controller. A component is sampled when its system
+says so (`sampled = true`, as the standard wiring says of its controller, so
+that the order does not depend on how a swapped FMU declares its outputs), or,
+where the system is silent, when its connected outputs are all declared
+discrete-time. The
 others follow in topological order of the connection graph (sources first),
 a loop broken at its first component by name. (With linear extrapolation a
 sampled component is given its sources' values at the middle of its step.)
@@ -51,6 +55,8 @@ def gauss_seidel_order(spec: SystemSpec, variability: dict[tuple[str, str], str]
         if c.source.component != c.target.component:
             preds[c.target.component].add(c.source.component)
         outputs[c.source.component].append(variability[(c.source.component, c.source.variable)])
-    sampled = [n for n in names if outputs[n] and all(v == "discrete" for v in outputs[n])]
+    declared = {n: spec.components[n].sampled for n in names}
+    sampled = [n for n in names if declared[n] is True or
+               (declared[n] is None and outputs[n] and all(v == "discrete" for v in outputs[n]))]
     rest = [n for n in names if n not in sampled]
     return _topological(sampled, preds) + _topological(rest, preds)

@@ -110,6 +110,7 @@ COMPONENT = Table({
     "fmu": STRING,
     "fmi_version": STRING,
     "step_multiple": INTEGER,
+    "sampled": BOOLEAN,
     "parameters": MapOf(VALUE, "parameter values"),
 })
 

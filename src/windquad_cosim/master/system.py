@@ -61,6 +61,7 @@ class ComponentSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     step_multiple: int = 1
     fmi_version: str = "2.0"   # which build "@fmus/NAME" means for this component
+    sampled: bool | None = None  # samples its inputs at the start of its step; None: from its outputs' variability
 
 
 @dataclass
@@ -181,10 +182,14 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
         if not isinstance(raw, dict) or "fmu" not in raw:
             problems.append(f"component '{name}' needs an 'fmu'")
             continue
-        unknown = set(raw) - {"fmu", "parameters", "step_multiple", "fmi_version"}
+        unknown = set(raw) - {"fmu", "parameters", "step_multiple", "fmi_version", "sampled"}
         if unknown:
             problems.append(f"component '{name}': unknown keys {sorted(unknown)} "
-                            "(expected fmu, parameters, step_multiple, fmi_version)")
+                            "(expected fmu, parameters, step_multiple, fmi_version, sampled)")
+        sampled = raw.get("sampled")
+        if sampled is not None and not isinstance(sampled, bool):
+            problems.append(f"component '{name}': sampled must be true or false, got {sampled!r}")
+            sampled = None
         version = str(raw.get("fmi_version", fmi_version))
         multiple = raw.get("step_multiple", 1)
         if isinstance(multiple, bool) or not isinstance(multiple, int) or multiple < 1:
@@ -192,7 +197,7 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
             multiple = 1
         components[name] = ComponentSpec(name=name, fmu=_resolve_fmu(str(raw["fmu"]), Path.cwd(), version),
                                          parameters=dict(raw.get("parameters", {})), step_multiple=multiple,
-                                         fmi_version=version)
+                                         fmi_version=version, sampled=sampled)
     if not components:
         problems.append("no components")
     connections = []
