@@ -210,7 +210,8 @@ def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
     """Content hash of what determines a run's result: every component's FMU
     (sha256) and values, the connections, the master settings and the recording."""
     content = {
-        "components": {n: {"fmu": fmu_sha256[n], "values": c.parameters, "step_multiple": c.step_multiple}
+        "components": {n: {"fmu": fmu_sha256[n], "values": c.parameters, "step_multiple": c.step_multiple,
+                           **({"sampled": c.sampled} if c.sampled is not None else {})}  # it fixes the order
                        for n, c in sorted(spec.components.items())},
         "connections": sorted(str(c) for c in spec.connections),
         "master": asdict(spec.master),
