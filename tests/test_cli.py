@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -116,3 +117,51 @@ def test_at_fmus_means_the_systems_fmi_version_in_every_command(tmp_path, built_
     dry = windquad("run-campaign", path, "--set", "controller.fmu=@fmus/no_such_model", "--dry-run")
     for run in (missing, dry):  # and they fail the same way when the build is missing
         assert run.returncode == 1 and "fmi3/no_such_model.fmu does not exist" in run.stderr, run.stderr
+
+
+def test_an_fmu_that_kills_its_process_is_named_with_the_signal(tmp_path):
+    from windquad_cosim.fmubuild.build import build_fmu
+
+    faulty = build_fmu(REPO_ROOT / "tests" / "fmus" / "faulty", "2.0", REPO_ROOT / "build" / "test-fmus")
+    path = tmp_path / "crash.toml"
+    path.write_text(f'connections = []\n[components.f]\nfmu = "{faulty}"\n[components.f.parameters]\nmode = 1\n'
+                    'fault_time = 0.05\n[master]\nstep = 0.01\nstop_time = 0.2\n[record]\nvariables = ["f.y"]\n')
+    run = windquad("simulate", path)
+    assert run.returncode == 1
+    assert re.search(r"died \(signal SIGSEGV\) in component 'f': doStep at t=0.05 s", run.stderr), run.stderr
+    assert "Traceback" not in run.stderr
+
+
+def test_a_python_fmu_that_raises_shows_its_exception_and_exits_cleanly(tmp_path, built_fmus):
+    from windquad_cosim.fmubuild.python_fmus import build_python_fmu, python_fmus_dir
+
+    pytest.importorskip("pythonfmu")
+    old = "    def do_step(self, current_time, step_size):\n"
+    text = (python_fmus_dir() / "controller_py.py").read_text()
+    assert old in text
+    script = tmp_path / "controller_raises.py"
+    script.write_text(text.replace(old, old + "        if current_time >= 0.5:\n"
+                                   "            raise ValueError('the law blew up')\n"))
+    fmu = build_python_fmu(script, tmp_path / "out")
+    run = windquad("simulate", STRAIGHT, "--set", f"controller.fmu={fmu}", "--stop-time", 2)
+    assert run.returncode == 1, run.stderr
+    assert "fmi2DoStep returned fatal at t=0.5 s" in run.stderr and "the law blew up" in run.stderr
+    assert "Traceback" not in run.stderr and "Segmentation" not in run.stderr
+
+
+def test_a_recording_that_cannot_fit_is_refused_before_the_first_step():
+    run = windquad("simulate", STRAIGHT, "--stop-time", "1e12")
+    assert run.returncode == 1 and "raise record.interval" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path):
+    import os
+
+    locked = Path("/proc/sys")  # not writable, not even by root (CI runs as root: chmod proves nothing)
+    assert not os.access(locked, os.W_OK)
+    run = windquad("simulate", STRAIGHT, "--out", locked / "x.parquet")
+    assert run.returncode == 2 and "cannot be written" in run.stderr and "simulated" not in run.stdout
+    report = windquad("report", locked)
+    assert report.returncode == 2 and "is not writable" in report.stderr
+    missing = windquad("simulate", STRAIGHT, "--out", tmp_path / "no" / "such" / "x.parquet")
+    assert missing.returncode == 2 and "does not exist" in missing.stderr

@@ -35,8 +35,8 @@ class ResultsDir(click.Path):
     Checked here so that a wrong folder is a usage error that names the argument,
     before any work starts."""
 
-    def __init__(self, *needs: str):
-        super().__init__(exists=True, file_okay=False, path_type=Path)
+    def __init__(self, *needs: str, writable: bool = True):
+        super().__init__(exists=True, file_okay=False, writable=writable, path_type=Path)
         self.needs = needs
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
@@ -82,3 +82,18 @@ class PositiveSeconds(click.ParamType):
             self.fail(f"{value!r}: expected a positive, finite number of seconds (leave it out for no limit)",
                       param, ctx)
         return seconds
+
+
+def writable_output(ctx: click.Context | None, param: click.Parameter | None, path: Path | None) -> Path | None:
+    """An output file whose folder exists and may be written, checked before any work is done."""
+    import os
+
+    if path is None:
+        return None
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise click.BadParameter(f"{path}: the folder {folder} does not exist", ctx=ctx, param=param)
+    if not os.access(folder, os.W_OK | os.X_OK) or (Path(path).exists() and not os.access(path, os.W_OK)):
+        raise click.BadParameter(f"{path}: cannot be written (no permission in {folder}); nothing was run",
+                                 ctx=ctx, param=param)
+    return Path(path)

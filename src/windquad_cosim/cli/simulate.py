@@ -11,7 +11,7 @@ import click
 
 from .exitcodes import ExitCode
 from .format import number
-from .options import parse_sets
+from .options import parse_sets, writable_output
 
 SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as TOML: 1.5, true, \"x\"), "
             "or swap an FMU with COMP.fmu=PATH or COMP.fmu=@fmus/MODEL; repeatable.")
@@ -31,7 +31,7 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
 @click.option("--point", type=click.IntRange(min=0), default=None,
               help="Run this design point of an experiment with a [design] (its index in "
                    "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=writable_output,
               help="Write the recorded series to this Parquet file.")
 def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
              extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None) -> None:
@@ -49,8 +49,13 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         if value is not None:
             overrides[key] = value
     spec = _design_point(experiment, overrides, point)
+    from ..master.crash import ProcessCrashed, run_located
+
     t0 = time.perf_counter()
-    table, reason, message = _run(spec)
+    try:  # in a child process: an FMU that crashes is reported, with its component, not fatal
+        table, reason, message = run_located(_run, spec)
+    except ProcessCrashed as exc:
+        raise click.ClickException(f"{spec.source}: {exc}") from None
     wall = time.perf_counter() - t0
     if out:
         write_parquet_atomic(table, out)

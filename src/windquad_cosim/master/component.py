@@ -54,6 +54,7 @@ from fmpy.model_description import ModelDescription
 
 from ..errors import FmuError, SystemDescriptionError, WindquadError
 from ..scratch import make_scratch
+from . import crash
 from .archive import check_archive, check_fmi_version
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -253,7 +254,7 @@ class RealPort:
 class Component:
     """One instantiated FMU (FMI 2.0 or 3.0 co-simulation)."""
 
-    def __init__(self, name: str, fmu: UnpackedFmu, logging_on: bool = False):
+    def __init__(self, name: str, fmu: UnpackedFmu, logging_on: bool = True):
         self.name = name
         self.fmu = fmu
         self.version = fmu.md.fmiVersion
@@ -313,6 +314,10 @@ class Component:
 
     # -- errors in one place ------------------------------------------------
     def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        # logging is on so that FMUs that explain a failure only then (pythonfmu's exception
+        # text) do; what is merely informative is not kept
+        if status == OK:
+            return
         text = message.decode(errors="replace") if message else ""
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
         self.messages.append(f"[{label}] {text}")
@@ -329,6 +334,7 @@ class Component:
 
     def _call(self, call: str, fn) -> Any:
         """Run one of fmpy's Pythonic calls, turning its exceptions into FmuError."""
+        crash.mark(f"component '{self.name}': {call}")
         try:
             return fn()
         except FmuError:

@@ -19,6 +19,7 @@ The exchange semantics of each algorithm are in algorithm.py's docstring.
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -27,6 +28,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..errors import ExitReason, FmuError, SystemDescriptionError
+from . import crash
 from .algorithm import Algorithm, PlanItem, Slot, algorithm_for
 from .checks import checked, grid_steps
 from .component import Component, InstancePool, UnpackedFmu
@@ -53,6 +55,26 @@ class ScheduledSet(Manipulator):
         if not self.done and sim.time >= self.at - 1e-12:
             sim.set(self.target, self.value)
             self.done = True
+
+
+def _memory_bytes() -> int:
+    """The machine's memory (what a recording may at most take)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def _check_recording_fits(spec: SystemSpec, rows: int) -> None:
+    """Refuse, before the first step, a recording that cannot fit in memory."""
+    need = rows * (len(spec.record) + 1) * 8
+    have = _memory_bytes()
+    if need > have // 2:
+        raise SystemDescriptionError([
+            f"recording {len(spec.record)} variables every {spec.output_interval:g} s over "
+            f"{spec.master.stop_time - spec.master.start_time:g} s is {rows} rows, {need / 2**30:.3g} GiB, more than "
+            f"half of this machine's {have / 2**30:.3g} GiB: raise record.interval, record fewer variables "
+            "or simulate a shorter time"], spec.source)
 
 
 class Simulation:
@@ -86,6 +108,7 @@ class Simulation:
             # every recorded name is a column, NaN where an optional one is absent: the runs of a
             # campaign that swaps FMUs share one schema, so their dataset loses no column
             every = grid_steps(spec.output_interval, self.h)
+            _check_recording_fits(spec, self.total_steps // every + 1)
             self.recorder = Recorder([str(e) for e in spec.record], every, self.total_steps // every + 1)
             self.observers.append(self.recorder)
         variability = {(c, v.name): v.variability for c, f in self.fmus.items() for v in f.md.modelVariables}
@@ -118,6 +141,7 @@ class Simulation:
         self.bus = np.zeros(size)
         offset = 0
         for name in self.order:
+            crash.mark(f"component '{name}': loading and instantiating its FMU")
             comp = self.pool.take(name, self.fmus[name]) if self.pool else Component(name, self.fmus[name])
             self.components[name] = comp
             slot = Slot(comp, spec.components[name].step_multiple)
@@ -186,11 +210,16 @@ class Simulation:
         for slot in self._slots:
             comp, ins, outs = slot.component, slot.inputs, slot.outputs
             comp.step_size.value = slot.multiple * self.h  # a component's step never changes
+            set_fn, step_fn = ins.set_call.function, comp.step_call.function
+            get_fn = outs.get_call.function if outs.n else None
+            if crash.active is not None:  # locating a crash: say which call is under way
+                set_fn, step_fn, get_fn = (None if f is None else crash.traced(
+                    f, lambda c=comp, what=what: f"component '{c.name}': {what} at t={c.step_time.value:.6g} s")
+                    for f, what in ((set_fn, "setting inputs"), (step_fn, "doStep"), (get_fn, "getting outputs")))
             self._plan.append(PlanItem(
                 slot, comp, slot.multiple * self.h, ins.values if ins.n else None, slot.src,
-                ins.set_call.function, ins.set_call.args, comp.step_call.function, comp.step_call.args,
-                comp.step_time, outs.get_call.function if outs.n else None, outs.get_call.args,
-                comp.terminate_requested))
+                set_fn, ins.set_call.args, step_fn, comp.step_call.args,
+                comp.step_time, get_fn, outs.get_call.args, comp.terminate_requested))
 
     @property
     def plan(self) -> tuple[PlanItem, ...]:

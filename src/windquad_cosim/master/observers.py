@@ -34,7 +34,7 @@ class Recorder(Observer):
     def __init__(self, names: list[str], every: int, expected_rows: int = 1024):
         self.names = list(names)
         self.every = every
-        self._rows = max(expected_rows, 1)
+        self._rows = max(min(expected_rows, 1 << 16), 1)  # grows by doubling: never sized by the stop time
         self._data = np.empty((self._rows, len(self.names) + 1))
         self._n = 0
         self._read = None
