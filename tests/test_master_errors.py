@@ -75,7 +75,7 @@ def test_value_past_the_divergence_limit(make_system, fmi_version):
         sim.initialize()
         assert sim.step() is False
         assert sim.exit_reason is ExitReason.DIVERGED
-        assert sim.exit_message == "diverged: |clock.y| = 2.5e+08 > 1e+06 at t=0.25 s"
+        assert sim.exit_message == "|clock.y| = 2.5e+08 > 1e+06 at t=0.25 s"
         assert sim.step() is False
 
 
@@ -86,7 +86,7 @@ def test_divergence_limit_setting(make_system, fmi_version):
         # clock.y = 4 t passes 5 at t = 1.5 (y = 6); integ.x = 4 H^2 (1+2+3+4+5+6) = 5.25 also
         # exceeds it then, but the message names the first on the bus in the master's order
         assert sim.exit_reason is ExitReason.DIVERGED and sim.step_index == 6
-        assert sim.exit_message == "diverged: |clock.y| = 6 > 5 at t=1.5 s"
+        assert sim.exit_message == "|clock.y| = 6 > 5 at t=1.5 s"
 
 
 @pytest.mark.parametrize("limit", [sys.float_info.max, math.inf], ids=["max", "inf"])
@@ -103,11 +103,11 @@ def test_infinity_diverges(make_system, fmi_version, algorithm, limit):
         assert sim.exit_reason is ExitReason.DIVERGED
         if algorithm == "jacobi":
             assert sim.step_index == 1
-            assert sim.exit_message == "diverged: clock.y = inf at t=1 s"
+            assert sim.exit_message == "clock.y = inf at t=1 s"
         else:
             assert sim.step_index == 0  # the step did not complete
             setter = "fmi2SetReal" if fmi_version == "2.0" else "fmi3SetFloat64"
-            assert sim.exit_message == (f"diverged: clock.y = inf at t=1 s; then integ: {setter} returned error at "
+            assert sim.exit_message == (f"clock.y = inf at t=1 s; then integ: {setter} returned error at "
                                         f't=0 s; the FMU logged: [error] {setter}: "u" = inf is not a finite number')
     assert table.schema.metadata[b"status"] == b"diverged"
     assert simulate(load_system(sim.spec.source))[1] is ExitReason.DIVERGED
@@ -119,7 +119,7 @@ def test_infinity_passed_on_during_initialisation_diverges(make_system, fmi_vers
     path = make_system(comps, ["clock.y -> g1.u", "g1.y -> g2.u"], fmi_version, master=master(),
                        record={"interval": H, "variables": ["g2.y"]})
     table, reason, message, _ = simulate(load_system(path))
-    assert reason is ExitReason.DIVERGED and message.startswith("diverged: |clock.y| = 1e+300 > 1e+06 at t=0 s")
+    assert reason is ExitReason.DIVERGED and message.startswith("|clock.y| = 1e+300 > 1e+06 at t=0 s")
     assert "then g2: " in message and "is not a finite number" in message  # g1.y = inf, refused by g2
     assert table.schema.metadata[b"status"] == b"diverged"
 

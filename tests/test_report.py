@@ -21,7 +21,7 @@ from windquad_cosim.study.report import MAIN_METRICS, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SWEPT = ["controller.sliding", "controller.K_s_x"]
-FAILED_MESSAGE = "diverged: |x| > 1e6 m at t=3.21 s"
+FAILED_MESSAGE = "|x| > 1e6 m at t=3.21 s"
 
 
 def series(run_id: str, k_s: float, sliding: bool, stop: float = 10.0, partial: bool = False) -> pd.DataFrame:

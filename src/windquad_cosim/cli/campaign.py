@@ -82,7 +82,7 @@ def _summary(exp, result, no_report: bool) -> None:
     click.echo(table(runs.sort_values("index").to_dict("records"), [c for c in cols if c in runs.columns], limit=25))
     failed = runs[runs.status != "completed"]
     for _, r in failed.head(10).iterrows():
-        said = r.message if str(r.message).startswith(str(r.status)) else f"{r.status}: {r.message}"
+        said = f"{r.status}: {r.message}" if r.message else r.status
         click.echo(f"  {r.run_id} {said}")
     if not no_report:
         from ..study.report import write_report

@@ -60,7 +60,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     if out:
         write_parquet_atomic(table, out)
     m = compute_metrics(table.to_pandas()) if reason.ok else {"final_pos_error": math.nan}
-    said = message if message.startswith(reason.value) else f"{reason.value}{' - ' + message if message else ''}"
+    said = f"{reason.value}: {message}" if message else reason.value  # the status once, then why
     click.echo(f"{spec.name}: {said}")
     click.echo(f"  simulated {table['time'][-1].as_py() if table.num_rows else 0:g} s in {wall:.3f} s wall "
                f"({spec.master.algorithm}, step {spec.master.step:g} s)")

@@ -283,7 +283,8 @@ class Simulation:
         name = next(k for k, v in self._bus_index.items() if v == i)
         value = self.bus[i]
         what = f"{name} = {value}" if not np.isfinite(value) else f"|{name}| = {abs(value):.6g} > {limit:g}"
-        self._end(ExitReason.DIVERGED, f"diverged: {what} at t={self.time if at is None else at:.6g} s")
+        # the status says diverged; the message says what and when
+        self._end(ExitReason.DIVERGED, f"{what} at t={self.time if at is None else at:.6g} s")
         return False
 
     def _end(self, reason: ExitReason, message: str) -> None:
