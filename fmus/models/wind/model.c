@@ -82,14 +82,21 @@ Status model_initialize(Instance *inst, ModelData *m) {
     return STATUS_OK;
 }
 
+/* Whether t has reached the event time t_e (the wind change, a discontinuity). An importer that adds up its time
+ * (ecos: t += h) lands a rounding error beside t_e; the tolerance, relative to
+ * t_e, puts it on the event as a master that counts steps (t = n h) does. */
+static bool reached(double t, double t_e) {
+    return t >= t_e - 1e-9 * fmax(1.0, fabs(t_e));
+}
+
 static double gust(double A, double t, double t_g, double d_g) {
-    if (t < t_g || t > t_g + d_g) return 0.0;
+    if (t < t_g || t > t_g + d_g) return 0.0;  /* continuous at both ends: no tolerance needed */
     return 0.5 * A * (1.0 - cos(2.0 * PI * (t - t_g) / d_g));
 }
 
 void model_calculate_outputs(ModelData *m, double t) {
     Variables *v = &m->v;
-    bool after = t >= v->t_change;
+    bool after = reached(t, v->t_change);
     v->static_x = after ? v->w1_x : v->w0_x;  /* W_o: what the adaptive law can estimate */
     v->static_y = after ? v->w1_y : v->w0_y;
     v->wind_x = (after ? v->w1_x : v->w0_x) + v->a_x * sin(v->om_x * t + v->ph_x) + gust(v->gust_x, t, v->t_g, v->d_g);
