@@ -1,6 +1,6 @@
-"""An FMU archive is read from its zip directory before anything is extracted:
-what it would write is bounded, every entry stays inside the extraction folder,
-and FMI 1.0 is refused by name.
+"""An FMU (or SSP) archive is read from its zip directory before anything is
+extracted: what it would write is bounded, every entry stays inside the
+extraction folder, and FMI 1.0 is refused by name.
 
 The limits can be changed with environment variables (a user with a large FMU
 raises them; a hostile archive cannot):
@@ -45,14 +45,15 @@ class ArchiveLimits:
                    read("WINDQUAD_FMU_MAX_RATIO", d.max_ratio, float))
 
 
-def check_archive(path: Path, limits: ArchiveLimits | None = None) -> None:
-    """Refuse an FMU whose zip directory is unsafe or too large to extract."""
+def check_zip(path: Path, what: str = "FMU", limits: ArchiveLimits | None = None) -> set[str]:
+    """Refuse a zip archive (an FMU, an SSP) whose directory is unsafe or too
+    large to extract; returns the names of its entries."""
     limits = limits or ArchiveLimits.from_environment()
     try:
         with zipfile.ZipFile(path) as z:
             infos = z.infolist()
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
-        raise SystemDescriptionError([f"{path} is not a readable FMU (not a zip archive: {exc})"]) from exc
+        raise SystemDescriptionError([f"{path} is not a readable {what} (not a zip archive: {exc})"]) from exc
     problems = []
     total = sum(i.file_size for i in infos)
     packed = sum(i.compress_size for i in infos)
@@ -70,7 +71,12 @@ def check_archive(path: Path, limits: ArchiveLimits | None = None) -> None:
             problems.append(f"{path}: entry '{info.filename}' would be written outside the extraction folder")
     if problems:
         raise SystemDescriptionError(problems)
-    names = {i.filename for i in infos}
+    return {i.filename for i in infos}
+
+
+def check_archive(path: Path, limits: ArchiveLimits | None = None) -> None:
+    """Refuse an FMU whose zip directory is unsafe or too large to extract."""
+    names = check_zip(path, "FMU", limits)
     if "modelDescription.xml" not in names:
         raise SystemDescriptionError([f"{path} is not an FMU: it has no modelDescription.xml"])
 
