@@ -1,7 +1,8 @@
 """System descriptions: components, connections, start values, master settings
-and recording, read from TOML.
+and recording, read from TOML or from an SSP (an .ssp archive or an unpacked
+.ssd; master/ssp_read.py reads it into the same dict).
 
-A file may `extends = "other.toml"`: the other file is read first and this one
+A file may `extends = "other.toml"` (or `"system.ssp"`): the other file is read first and this one
 is merged over it (tables merge key by key, anything else replaces; [design] and
 [campaign] are never inherited), so every
 experiment reuses the standard wiring in experiments/systems/windquad.toml and
@@ -130,6 +131,8 @@ def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ())
     where = f"{_chain[-1]}: extends" if _chain else "file"
     if path in _chain:
         raise SystemDescriptionError([f"'extends' loops back to {path}"], str(_chain[0]))
+    if path.suffix.lower() in (".ssp", ".ssd") or (path.is_dir() and (path / "SystemStructure.ssd").is_file()):
+        return _read_ssp(path, schema, where)
     if path.is_dir():
         raise SystemDescriptionError([f"{where} {path} is a directory, expected a TOML file"])
     try:
@@ -157,6 +160,19 @@ def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ())
     for own in NOT_INHERITED:
         base.pop(own, None)
     return merge(base, data)
+
+
+def _read_ssp(path: Path, schema: Table, where: str) -> dict:
+    """An SSP (archive, .ssd or its folder) read into the dict a TOML file gives (master/ssp_read.py)."""
+    from .ssp_read import read_ssp
+
+    if not path.exists():
+        raise SystemDescriptionError([f"{where} {path} does not exist"])
+    data = read_ssp(path)
+    problems = schema_problems(data, schema)
+    if problems:
+        raise SystemDescriptionError(problems, str(path))
+    return data
 
 
 def _number(problems: list[str], where: str, value: Any, positive: bool = True) -> float:

@@ -1,0 +1,505 @@
+"""Read an SSP (an .ssp archive, an unpacked SystemStructure.ssd, or the folder
+holding one) into the same dict the TOML reader produces, so that
+parse_system and the declared schema apply unchanged.
+
+An archive goes through the FMU archive checks (size, ratio, path traversal;
+master/archive.py) and is extracted once per process into an owned scratch
+folder. The SSD is validated against the SSP 1.0 XSD that fmpy ships, and
+external .ssv files are read with fmpy's reader (fmpy.ssp.ssd.read_ssv).
+fmpy's SSD reader (read_ssd) is not used for the SSD itself: it opens only zip
+archives (no unpacked .ssd), drops the default experiment, the connectors'
+types and units, the unit definitions and every annotation, looks for
+connection transformations in the wrong namespace (ssd: instead of ssc:, so it
+misses them), resolves parameter sources only as archive member names, and
+raises bare exceptions. Those parts are read here with lxml.
+
+What is read: the components (FMUs), their connectors (kind, type, unit), the
+connections, parameter values (inline or separate .ssv, on a component or on
+the system with "component.parameter" names, with a prefix, through a
+parameter mapping that only renames), the unit definitions, the default
+experiment, the project's annotation (com.windquad.master: algorithm, step,
+step multiples, extrapolation, recording), the Open Simulation Platform's base
+step and step size hints, and OMSimulator's fixed master step. Other
+annotations are left alone, as SSP allows. Everything else that changes what
+runs is refused by name: nested systems, signal dictionaries, connections to
+the system's own connectors, connection and parameter transformations,
+parameter sources inside an FMU, model-exchange or non-FMU components,
+Enumeration and Binary values, and units that differ from the FMU's."""
+
+from __future__ import annotations
+
+import atexit
+import difflib
+import math
+import shutil
+import threading
+import zipfile
+from pathlib import Path, PurePosixPath
+from typing import Any
+from urllib.parse import unquote, urlparse
+
+from lxml import etree
+
+from ..errors import SystemDescriptionError
+from ..scratch import make_scratch
+from .archive import check_zip
+from .component import REAL_TYPES, unpack
+from .ssp_xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
+
+SSP_SUFFIXES = (".ssp", ".ssd")
+_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+_FMU_TYPE_OF = {"Real": REAL_TYPES, "Integer": ("Integer", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16",
+                                                 "UInt32", "UInt64"),
+                "Boolean": ("Boolean",), "String": ("String",)}
+
+_extracted: dict[tuple[str, float, int], Path] = {}
+_lock = threading.Lock()
+
+
+def is_ssp(path: Path | str) -> bool:
+    """Whether a system file is an SSP (by its name: .ssp, .ssd, or a folder holding a SystemStructure.ssd)."""
+    path = Path(path)
+    return path.suffix.lower() in SSP_SUFFIXES or (path.is_dir() and (path / SSD_NAME).is_file())
+
+
+def _release() -> None:
+    with _lock:
+        for folder in _extracted.values():
+            shutil.rmtree(folder, ignore_errors=True)
+        _extracted.clear()
+
+
+def ssd_location(path: Path | str) -> tuple[Path, Path]:
+    """(the SSD file, the folder its relative sources resolve in, the archive's root for an .ssp)."""
+    path = Path(path).resolve()
+    if not path.exists():
+        raise SystemDescriptionError([f"{path} does not exist"])
+    if path.is_dir():
+        ssd = path / SSD_NAME
+        if not ssd.is_file():
+            raise SystemDescriptionError([f"{path} is a folder without a {SSD_NAME}"])
+        return ssd, path
+    if path.suffix.lower() == ".ssd":
+        return path, path.parent
+    stat = path.stat()
+    key = (str(path), stat.st_mtime, stat.st_size)
+    with _lock:
+        folder = _extracted.get(key)
+        if folder is None:
+            names = check_zip(path, "SSP archive")
+            if SSD_NAME not in names:
+                shown = ", ".join(sorted(names)[:8]) or "nothing"
+                raise SystemDescriptionError([f"{path} is not an SSP: the archive has no {SSD_NAME} at its root "
+                                              f"(it holds {shown})"])
+            folder = Path(make_scratch(f"ssp-{path.stem}"))
+            try:
+                with zipfile.ZipFile(path) as z:
+                    z.extractall(folder)
+            except (zipfile.BadZipFile, OSError, ValueError) as exc:
+                shutil.rmtree(folder, ignore_errors=True)
+                raise SystemDescriptionError([f"{path} cannot be extracted: {exc}"]) from exc
+            if not _extracted:
+                atexit.register(_release)
+            _extracted[key] = folder
+    return folder / SSD_NAME, folder
+
+
+class _Reader:
+    def __init__(self, path: Path):
+        self.path = path
+        self.ssd, self.base = ssd_location(path)
+        self.archive = path.is_file() and path.suffix.lower() != ".ssd"
+        self.where = f"{path}" + (f" ({SSD_NAME})" if self.archive else "")
+        self.problems: list[str] = []
+
+    # -- helpers ------------------------------------------------------------------------------
+    def unsupported(self, what: str, where: str) -> None:
+        self.problems.append(f"{where}: {what} is not supported by windquad")
+
+    def resolve(self, source: str, where: str) -> Path | None:
+        """A source URI relative to the SSD; inside the archive for an .ssp."""
+        uri = urlparse(source)
+        if uri.scheme not in ("", "file") or uri.netloc:
+            self.problems.append(f"{where}: source '{source}': only relative file references are supported")
+            return None
+        text = unquote(uri.path).replace("\\", "/")
+        if self.archive and (PurePosixPath(text).is_absolute() or ".." in PurePosixPath(text).parts):
+            self.problems.append(f"{where}: source '{source}' points outside the archive")
+            return None
+        return (self.base / text).resolve()
+
+    @staticmethod
+    def local(element) -> str:
+        return etree.QName(element).localname
+
+    # -- the document ------------------------------------------------------------------------
+    def read(self) -> dict:
+        root = parse_xml(self.ssd, self.where).getroot()
+        if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
+            raise SystemDescriptionError([f"{self.where}: not an SSD: the root element is "
+                                          f"'{etree.QName(root).localname}', expected ssd:SystemStructureDescription"])
+        problems = validated_as_1_0(root, "SystemStructureDescription", SSD_NAME)
+        if problems:
+            raise SystemDescriptionError([f"fails the SSP 1.0 schema: {p}" for p in problems], str(self.path))
+        self.units = {u.get("name"): self._unit_of(u) for u in root.findall("ssd:Units/ssc:Unit", NS)}
+        system = root.find("ssd:System", NS)
+        sname = system.get("name")
+        data: dict[str, Any] = {"system": {"name": root.get("name") or sname}}
+        if system.get("description"):
+            data["system"]["description"] = system.get("description")
+        components, connectors = self._components(system, sname)
+        connections = self._connections(system, sname, connectors)
+        for element in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            self._binding(element, f"system '{sname}' parameter binding", components, None)
+        if system.find("ssd:SignalDictionaries", NS) is not None:
+            self.unsupported("ssd:SignalDictionaries (signal dictionaries)", f"system '{sname}'")
+        master, record, multiples = self._experiment(root, system)
+        self._step_hints(system, master, multiples)
+        for name, multiple in multiples.items():
+            if name in components:
+                components[name]["step_multiple"] = multiple
+            else:
+                self.problems.append(f"{MASTER_ANNOTATION} annotation: step multiple of unknown component '{name}'")
+        self._check_fmus(components, connectors)
+        if self.problems:
+            raise SystemDescriptionError(list(dict.fromkeys(self.problems)), str(self.path))
+        versions = {c.pop("_version") for c in components.values()}
+        if len(versions) == 1:
+            data["system"]["fmi_version"] = versions.pop()
+            for c in components.values():
+                c.pop("fmi_version")
+        for c in components.values():
+            c.pop("_connectors")
+        data["components"] = components
+        data["connections"] = connections
+        data["master"] = master
+        if record is None:  # no recording stated: every output connector of every component
+            record = {"variables": [f"{n}.{c}" for n, cs in connectors.items() for c, (kind, _, _) in cs.items()
+                                    if kind == "output"]}
+        data["record"] = record
+        return data
+
+    def _unit_of(self, unit) -> tuple[dict[str, int], float, float] | None:
+        base = unit.find("ssc:BaseUnit", NS)
+        if base is None:
+            return None
+        exps = {k: int(base.get(k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad") if base.get(k)}
+        return {k: e for k, e in exps.items() if e}, float(base.get("factor", 1.0)), float(base.get("offset", 0.0))
+
+    def _same_unit(self, a: str | None, b: str | None) -> bool:
+        if not a or not b or a == b:
+            return True
+        da = self.units.get(a) or _as_definition(base_unit(a))
+        db = self.units.get(b) or _as_definition(base_unit(b))
+        return da is not None and db is not None and da[0] == db[0] \
+            and math.isclose(da[1], db[1], rel_tol=1e-12) and da[2] == db[2]
+
+    # -- components ---------------------------------------------------------------------------
+    def _components(self, system, sname: str) -> tuple[dict, dict]:
+        components: dict[str, dict] = {}
+        connectors: dict[str, dict] = {}
+        for element in system.findall("ssd:Elements/*", NS):
+            kind = self.local(element)
+            name = element.get("name")
+            if kind == "System":
+                self.unsupported(f"a nested system (ssd:System '{name}')", f"system '{sname}'")
+                continue
+            if kind == "SignalDictionaryReference":
+                self.unsupported(f"a signal dictionary reference ('{name}')", f"system '{sname}'")
+                continue
+            if kind != "Component":
+                continue
+            where = f"component '{name}'"
+            if not name.isidentifier():
+                self.problems.append(f"{where}: windquad names components like identifiers (letters, digits, _)")
+                continue
+            ctype = element.get("type", FMU_TYPE)
+            if ctype != FMU_TYPE:
+                self.unsupported(f"component type '{ctype}' (only FMUs, {FMU_TYPE}, are)", where)
+                continue
+            if element.get("implementation") == "ModelExchange":
+                self.unsupported("implementation 'ModelExchange' (co-simulation FMUs are)", where)
+                continue
+            fmu = self.resolve(element.get("source"), where)
+            if fmu is None:
+                continue
+            if not fmu.is_file():
+                inside = "in the archive" if self.archive else "next to the SSD"
+                self.problems.append(f"{where}: its FMU '{element.get('source')}' is not {inside} ({fmu})")
+                continue
+            declared = {}
+            for c in element.findall("ssd:Connectors/ssd:Connector", NS):
+                ctype_el = _typed(c, "ssc")
+                ctype_name = self.local(ctype_el) if ctype_el is not None else None
+                unit = ctype_el.get("unit") if ctype_el is not None else None
+                if ctype_name in ("Enumeration", "Binary"):
+                    self.unsupported(f"a connector of type {ctype_name} ('{c.get('name')}')", where)
+                declared[c.get("name")] = (c.get("kind"), ctype_name, unit)
+            connectors[name] = declared
+            comp = {"fmu": str(fmu), "parameters": {}, "_connectors": declared, "_version": None}
+            components[name] = comp
+            for b in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+                self._binding(b, f"{where} parameter binding", components, name)
+        return components, connectors
+
+    def _connections(self, system, sname: str, connectors: dict) -> list[str]:
+        out = []
+        for c in system.findall("ssd:Connections/ssd:Connection", NS):
+            a, ac, b, bc = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+            text = f"{a or sname}.{ac} -> {b or sname}.{bc}"
+            where = f"connection {text}"
+            if a is None or b is None:
+                self.unsupported("a connection to the system's own connectors", where)
+                continue
+            for t in c:
+                if isinstance(t.tag, str) and etree.QName(t).namespace == NS["ssc"] \
+                        and self.local(t).endswith("Transformation"):
+                    self.unsupported(f"ssc:{self.local(t)} (connection transformations)", where)
+            ok = True
+            for elem, conn in ((a, ac), (b, bc)):
+                if elem not in connectors:
+                    self.problems.append(f"{where}: no component '{elem}'" + _close(elem, connectors))
+                    ok = False
+                elif conn not in connectors[elem]:
+                    self.problems.append(f"{where}: component '{elem}' has no connector '{conn}'"
+                                         + _close(conn, connectors[elem]))
+                    ok = False
+            if ok:
+                out.append(text)
+        return out
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _binding(self, binding, where: str, components: dict, owner: str | None) -> None:
+        btype = binding.get("type", "application/x-ssp-parameter-set")
+        if btype != "application/x-ssp-parameter-set":
+            self.unsupported(f"parameter binding type '{btype}'", where)
+            return
+        if binding.get("sourceBase") == "component":
+            self.unsupported("a parameter source inside the component (sourceBase=\"component\")", where)
+            return
+        sets = []
+        if binding.get("source"):
+            sets.extend(self._read_ssv(binding.get("source"), where))
+        for pset in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+            sets.append([(p.get("name"), _typed(p, "ssv"))
+                         for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)])
+        rename = self._mapping(binding, where)
+        prefix = binding.get("prefix") or ""
+        for pset in sets:
+            for pname, value_el in pset:
+                pname = rename.get(pname, pname)
+                if not pname.startswith(prefix):
+                    self.problems.append(f"{where}: parameter '{pname}' does not start with the prefix '{prefix}'")
+                    continue
+                pname = pname[len(prefix):]
+                comp = owner
+                if comp is None:  # a system's binding names "component.parameter"
+                    comp, dot, rest = pname.partition(".")
+                    if not dot or comp not in components:
+                        self.unsupported(f"parameter '{pname}' for the system's own connectors "
+                                         "(expected 'component.parameter')", where)
+                        continue
+                    pname = rest
+                value = self._value(value_el, f"{where}: parameter '{pname}'")
+                if value is not None:
+                    components[comp]["parameters"][pname] = value
+                    if value_el is not None and value_el.get("unit"):
+                        components[comp].setdefault("_units", {})[pname] = value_el.get("unit")
+
+    def _read_ssv(self, source: str, where: str) -> list:
+        from fmpy.ssp.ssd import read_ssv
+        path = self.resolve(source, where)
+        if path is None:
+            return []
+        if not path.is_file():
+            self.problems.append(f"{where}: parameter file '{source}' does not exist ({path})")
+            return []
+        root = parse_xml(path, f"{where}: {source}").getroot()
+        problems = validated_as_1_0(root, "ParameterSet", source)
+        if problems:
+            self.problems.extend(f"{where}: {source} fails the SSP 1.0 schema: {p}" for p in problems)
+            return []
+        pset = read_ssv(str(path), validate=False)  # fmpy: names, types and values (as text)
+        out = []
+        for p in pset.parameters:
+            el = etree.Element(f"{{{NS['ssv']}}}{p.type}") if p.type else None
+            if el is not None and p.value is not None:
+                el.set("value", p.value)
+            if el is not None and p.unit:
+                el.set("unit", p.unit)
+            out.append((p.name, el))
+        return [out]
+
+    def _mapping(self, binding, where: str) -> dict[str, str]:
+        rename: dict[str, str] = {}
+        for m in binding.findall("ssd:ParameterMapping", NS):
+            if m.get("source"):
+                path = self.resolve(m.get("source"), where)
+                if path is None:
+                    continue
+                if not path.is_file():
+                    self.problems.append(f"{where}: parameter mapping '{m.get('source')}' does not exist ({path})")
+                    continue
+                doc = parse_xml(path, f"{where}: {m.get('source')}").getroot()
+                problems = validated_as_1_0(doc, "ParameterMapping", m.get("source"))
+                if problems:
+                    self.problems.extend(f"{where}: fails the SSP 1.0 schema: {p}" for p in problems)
+                    continue
+            else:
+                doc = m.find("ssm:ParameterMapping", NS)
+                if doc is None:
+                    continue
+            for entry in doc.findall("ssm:MappingEntry", NS):
+                transforms = [self.local(t) for t in entry
+                              if isinstance(t.tag, str) and self.local(t).endswith("Transformation")]
+                if transforms:
+                    self.unsupported(f"a parameter mapping with a transformation (ssc:{transforms[0]} on "
+                                     f"'{entry.get('source')}' -> '{entry.get('target')}')", where)
+                    continue
+                rename[entry.get("source")] = entry.get("target")
+        return rename
+
+    def _value(self, el, where: str) -> Any:
+        if el is None:
+            self.problems.append(f"{where} has no value")
+            return None
+        kind, text = self.local(el), el.get("value")
+        if kind in ("Enumeration", "Binary"):
+            self.unsupported(f"an {kind} value", where)
+            return None
+        try:
+            if kind == "Real":
+                return float(text)
+            if kind == "Integer":
+                return int(text)
+            if kind == "Boolean":
+                if text not in ("true", "false", "1", "0"):
+                    raise ValueError(text)
+                return text in ("true", "1")
+            if kind == "String":
+                return text
+        except (TypeError, ValueError):
+            self.problems.append(f"{where}: '{text}' is not a {kind} value")
+            return None
+        self.problems.append(f"{where}: value of unknown type {kind}")
+        return None
+
+    # -- experiment and master settings ---------------------------------------------------------
+    def _experiment(self, root, system) -> tuple[dict, dict | None, dict]:
+        master: dict[str, Any] = {}
+        record = None
+        multiples: dict[str, int] = {}
+        exp = root.find("ssd:DefaultExperiment", NS)
+        annotations = list(root.findall("ssd:Annotations/ssc:Annotation", NS)) \
+            + list(system.findall("ssd:Annotations/ssc:Annotation", NS))
+        if exp is not None:
+            for attr, key in (("startTime", "start_time"), ("stopTime", "stop_time")):
+                if exp.get(attr) is not None:
+                    master[key] = float(exp.get(attr))
+            annotations += list(exp.findall("ssd:Annotations/ssc:Annotation", NS))
+        ours = [a for a in annotations if a.get("type") == MASTER_ANNOTATION]
+        for a in annotations:
+            if a.get("type") == OSP_ANNOTATION:
+                fixed = a.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
+                if fixed is not None and fixed.get("baseStepSize"):
+                    master.setdefault("step", float(fixed.get("baseStepSize")))
+            elif a.get("type") == "org.openmodelica":  # OMSimulator: <oms:FixedStepMaster stepSize=...>
+                for el in a.iter():
+                    if isinstance(el.tag, str) and self.local(el) == "FixedStepMaster" and el.get("stepSize"):
+                        master.setdefault("step", float(el.get("stepSize")))
+        for a in ours:
+            m = a.find("wq:Master", NS)
+            if m is None:
+                self.problems.append(f"{MASTER_ANNOTATION} annotation without a wq:Master element")
+                continue
+            where = f"{MASTER_ANNOTATION} annotation"
+            for attr, key, kind in (("step", "step", float), ("algorithm", "algorithm", str),
+                                    ("extrapolation", "extrapolation", str),
+                                    ("divergenceLimit", "divergence_limit", float)):
+                if m.get(attr) is not None:
+                    master[key] = self._convert(m.get(attr), kind, f"{where}: {attr}")
+            order = [e.get("name") for e in m.findall("wq:Order/wq:Element", NS)]
+            if order:
+                master["order"] = order
+            for e in m.findall("wq:StepMultiple", NS):
+                multiples[e.get("element")] = self._convert(e.get("value"), int, f"{where}: StepMultiple")
+            names = [e.get("name") for e in m.findall("wq:Record", NS)]
+            if names or m.get("recordInterval"):
+                record = {"variables": names}
+                if m.get("recordInterval"):
+                    record["interval"] = self._convert(m.get("recordInterval"), float, f"{where}: recordInterval")
+        return master, record, multiples
+
+    def _convert(self, text, kind, where: str):
+        try:
+            return kind(text)
+        except (TypeError, ValueError):
+            self.problems.append(f"{where}: '{text}' is not {'a number' if kind is not str else 'text'}")
+            return kind() if kind is not str else ""
+
+    def _step_hints(self, system, master: dict, multiples: dict) -> None:
+        """osp:StepSizeHint of a component (libcosim's, ecos's) as a step multiple, unless ours says."""
+        step = master.get("step")
+        for element in system.findall("ssd:Elements/ssd:Component", NS):
+            for a in element.findall("ssd:Annotations/ssc:Annotation", NS):
+                hint = a.find("osp:StepSizeHint", NS) if a.get("type") == OSP_ANNOTATION else None
+                name = element.get("name")
+                if hint is None or name in multiples or not step:
+                    continue
+                ratio = float(hint.get("value")) / step
+                if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                    self.problems.append(f"component '{name}': osp:StepSizeHint {hint.get('value')} s is not a "
+                                         f"whole multiple of the base step {step:g} s")
+                elif round(ratio) > 1:
+                    multiples[name] = round(ratio)
+
+    # -- against the FMUs -----------------------------------------------------------------------
+    def _check_fmus(self, components: dict, connectors: dict) -> None:
+        for name, comp in components.items():
+            try:
+                fmu = unpack(comp["fmu"])
+            except SystemDescriptionError as exc:
+                self.problems.extend(f"component '{name}': {p}" for p in exc.problems)
+                continue
+            version = "2.0" if fmu.md.fmiVersion == "2.0" else "3.0"
+            comp["_version"] = comp["fmi_version"] = version
+            have = fmu.variables
+            for cname, (kind, ctype, unit) in comp["_connectors"].items():
+                where = f"component '{name}' connector '{cname}'"
+                var = have.get(cname)
+                if var is None:
+                    self.problems.append(f"{where}: {fmu.path.name} has no variable '{cname}'" + _close(cname, have))
+                    continue
+                if kind in ("input", "output", "parameter") and var.causality != kind and not (
+                        kind == "parameter" and var.causality in ("parameter", "calculatedParameter", "input")):
+                    self.problems.append(f"{where} is an {kind}; in {fmu.path.name} '{cname}' is an {var.causality}")
+                if ctype in _FMU_TYPE_OF and var.type not in _FMU_TYPE_OF[ctype]:
+                    self.problems.append(f"{where} is {ctype}; in {fmu.path.name} '{cname}' is {var.type}")
+                if not self._same_unit(unit, var.unit):
+                    self.problems.append(f"{where} has unit '{unit}'; {fmu.path.name} declares '{var.unit}' "
+                                         "(unit conversion is not supported)")
+            for pname, unit in comp.pop("_units", {}).items():
+                var = have.get(pname)
+                if var is not None and not self._same_unit(unit, var.unit):
+                    self.problems.append(f"component '{name}' parameter '{pname}' has unit '{unit}'; "
+                                         f"{fmu.path.name} declares '{var.unit}' (unit conversion is not supported)")
+
+
+def _typed(element, prefix: str):
+    """The type child (Real, Integer, ...) of a connector (ssc:) or parameter (ssv:), or None."""
+    return next((t for t in element if isinstance(t.tag, str) and etree.QName(t).namespace == NS[prefix]
+                 and etree.QName(t).localname in _TYPES), None)
+
+
+def _as_definition(base):
+    return None if base is None else (base[0], base[1], 0.0)
+
+
+def _close(name: str, choices) -> str:
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def read_ssp(path: Path | str) -> dict:
+    """The system of an SSP as the dict the TOML reader produces (FMU paths absolute)."""
+    return _Reader(Path(path)).read()
