@@ -16,6 +16,7 @@ from .interface import check_interface_cmd
 from .report import report
 from .reproduce import reproduce
 from .simulate import simulate
+from .ssp import export_ssp
 
 PROJECT_ENV = "WINDQUAD_PROJECT"  # windquad_cosim.paths reads it
 
@@ -50,6 +51,8 @@ def main(project: Path | None) -> None:
       windquad accuracy results/step_size_study
       windquad reproduce results
       windquad check-interface build/fmus/fmi2/my_ctrl.fmu --role controller
+      windquad export-ssp experiments/straight_line.toml -o line.ssp
+      windquad simulate line.ssp --algorithm jacobi
       windquad COMMAND -h        (the options of a command)
 
     \b
@@ -68,7 +71,7 @@ def main(project: Path | None) -> None:
 
 
 # The one registration point: every command of `windquad`.
-for _command in (simulate, run_campaign_cmd, report, accuracy, reproduce, check_interface_cmd):
+for _command in (simulate, run_campaign_cmd, report, accuracy, reproduce, check_interface_cmd, export_ssp):
     main.add_command(_command)
 
 

@@ -48,7 +48,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
                        ("master.extrapolation", extrapolation)):
         if value is not None:
             overrides[key] = value
-    spec = _design_point(experiment, overrides, point)
+    spec = design_point(experiment, overrides, point)
     t0 = time.perf_counter()
     table, reason, message = _run(spec)
     wall = time.perf_counter() - t0
@@ -68,7 +68,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         raise click.exceptions.Exit(ExitCode.FAILED)
 
 
-def _design_point(experiment: Path, overrides: dict[str, Any], point: int | None):
+def design_point(experiment: Path, overrides: dict[str, Any], point: int | None):
     """The system of the run to simulate: the experiment itself, or one point of its design."""
     from ..campaign.experiment import load_experiment
 

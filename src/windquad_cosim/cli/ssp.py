@@ -1,0 +1,37 @@
+"""`windquad export-ssp EXPERIMENT -o system.ssp`: a system as an SSP 1.0 archive."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .options import parse_sets
+from .simulate import SET_HELP, design_point
+
+
+@click.command("export-ssp")
+@click.argument("experiment", type=click.Path(exists=True, path_type=Path))
+@click.option("-o", "--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The SSP archive to write (SystemStructure.ssd plus the FMUs under resources/).")
+@click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets, help=SET_HELP)
+@click.option("--point", type=click.IntRange(min=0), default=None,
+              help="Export this design point of an experiment with a [design] (its index in "
+                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
+def export_ssp(experiment: Path, out: Path, sets: dict[str, Any], point: int | None) -> None:
+    """Write the system of EXPERIMENT as an SSP archive.
+
+    EXPERIMENT is an experiment or system TOML file (or an SSP). The archive holds every
+    component's FMU, its connectors (kind, type, unit), the connections, the parameter
+    values as SSV parameter bindings and the default experiment; the master settings
+    (algorithm, step, step multiples, extrapolation, recording) go into an annotation
+    of type com.windquad.master. It is validated against the SSP 1.0 schema before it
+    is written. libcosim, ecos and `windquad simulate` run it as it is."""
+    from ..master.ssp_write import write_ssp
+
+    spec = design_point(experiment, dict(sets), point)
+    write_ssp(spec, out)
+    click.echo(f"{out}: {len(spec.components)} components, {len(spec.connections)} connections, "
+               f"{sum(len(c.parameters) for c in spec.components.values())} parameter values "
+               f"({spec.master.algorithm}, step {spec.master.step:g} s, stop {spec.master.stop_time:g} s)")
