@@ -136,6 +136,13 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
         if comp.step_multiple > 1:
             ann = _el(_el(element, SSD, "Annotations"), SSC, "Annotation", type=OSP_ANNOTATION)
             _el(ann, OSP, "StepSizeHint", value=_number(spec.master.step * comp.step_multiple))
+    written = {(n, c.get("name")) for n, e in zip(spec.components, elements)
+               for c in e.iterfind(f"{{{SSD}}}Connectors/{{{SSD}}}Connector")}
+    missing = [f"connection {c}: {end}: {fmus[end.component].path.name} has no connector '{end.variable}'"
+               for c in spec.connections for end in (c.source, c.target)
+               if end.component in fmus and (end.component, end.variable) not in written]
+    if missing:
+        raise SystemDescriptionError(missing, spec.source)
     if spec.connections:
         connections = _el(system, SSD, "Connections")
         for c in spec.connections:
