@@ -8,7 +8,7 @@ WQ     := $(VENV)/bin/windquad
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
 
 .DEFAULT_GOAL := help
-.PHONY: help venv fmus test test-fast run-campaign accuracy bench clean
+.PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
@@ -17,7 +17,18 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@$(MAKE) --no-print-directory libtbb
 	touch $@
+
+# ecospy's library links libtbb.so.12 (Debian: libtbb12). Installed when missing and the
+# machine allows it (root with apt-get); never fails: without it the ecos tests skip, saying why.
+libtbb:
+	@if ldconfig -p 2>/dev/null | grep -q 'libtbb\.so\.12'; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  (apt-get install -y -qq libtbb12 >/dev/null 2>&1 || \
+	   (apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libtbb12 >/dev/null 2>&1)) \
+	  || echo "libtbb12 could not be installed: the ecos tests will be skipped"; \
+	else echo "libtbb12 is missing (apt-get install libtbb12 as root): the ecos tests will be skipped"; fi
 
 venv: $(VENV)/.installed ## create the virtual environment with every dependency
 
