@@ -91,7 +91,6 @@ def test_round_trip_gives_the_same_system_run_ids_and_results(tmp_path):
 
 def test_fmi3_system_round_trips(tmp_path):
     out = tmp_path / "v3.ssp"
-    assert invoke("export-ssp", STRAIGHT, "-o", out, "--set", "master.stop_time=1.0").exit_code == 0 or True
     toml = tmp_path / "v3.toml"
     toml.write_text(f'extends = "{STRAIGHT}"\n[system]\nfmi_version = "3.0"\n[master]\nstop_time = 1.0\n')
     assert invoke("export-ssp", toml, "-o", out).exit_code == 0
