@@ -153,7 +153,13 @@ class _Reader:
             self._binding(element, f"system '{sname}' parameter binding", components, None)
         if system.find("ssd:SignalDictionaries", NS) is not None:
             self.unsupported("ssd:SignalDictionaries (signal dictionaries)", f"system '{sname}'")
+        self.sampled: dict[str, bool] = {}
         master, record, multiples = self._experiment(root, system)
+        for name, sampled in self.sampled.items():
+            if name in components:
+                components[name]["sampled"] = sampled
+            else:
+                self.problems.append(f"{MASTER_ANNOTATION} annotation: sampled flag of unknown component '{name}'")
         self._step_hints(system, master, multiples)
         for name, multiple in multiples.items():
             if name in components:
@@ -423,6 +429,10 @@ class _Reader:
                 master["order"] = order
             for e in m.findall("wq:StepMultiple", NS):
                 multiples[e.get("element")] = self._convert(e.get("value"), int, f"{where}: StepMultiple")
+            for e in m.findall("wq:Sampled", NS):
+                if e.get("value") not in ("true", "false"):
+                    self.problems.append(f"{where}: Sampled of '{e.get('element')}' must be true or false")
+                self.sampled[e.get("element")] = e.get("value") == "true"
             names = [e.get("name") for e in m.findall("wq:Record", NS)]
             if names or m.get("recordInterval"):
                 record = {"variables": names}

@@ -172,6 +172,8 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
     for name, comp in spec.components.items():
         if comp.step_multiple != 1:
             _el(ours, WQ, "StepMultiple", element=name, value=comp.step_multiple)
+        if comp.sampled is not None:  # it fixes the Gauss-Seidel order (and the run id)
+            _el(ours, WQ, "Sampled", element=name, value="true" if comp.sampled else "false")
     for e in spec.record:
         _el(ours, WQ, "Record", name=f"{e}{'?' if e.optional else ''}")
     members = {resources[n]: fmus[n].path for n in spec.components}
