@@ -130,7 +130,7 @@ def test_reused_instances_give_the_same_run_as_fresh_ones(tmp_path):
     third = execute_run(task(a, "3"), pool)   # the same instances, reset twice
     fresh = execute_run(task(a, "4"), None)
     pool.close()
-    for key in ("rms_pos_error", "max_heading_rate", "final_west_error"):
+    for key in ("rms_pos_error", "max_heading_rate", "final_wind_estimate_error"):
         assert first[key] == third[key] == fresh[key]
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "1" / f"{a.run_id}.parquet"),
                                   pd.read_parquet(tmp_path / "3" / f"{a.run_id}.parquet"))

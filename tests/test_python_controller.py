@@ -184,7 +184,7 @@ def test_reused_instances_give_the_same_run_as_fresh_ones(py_fmu, tmp_path):
     pool.close()
     fresh = execute_run(task(line, "4"), None)
     assert first["status"] == third["status"] == fresh["status"] == "completed"
-    for key in ("rms_pos_error", "max_heading_rate", "final_west_error"):
+    for key in ("rms_pos_error", "max_heading_rate", "final_wind_estimate_error"):
         assert first[key] == third[key] == fresh[key]
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "1" / f"{line.run_id}.parquet"),
                                   pd.read_parquet(tmp_path / "3" / f"{line.run_id}.parquet"))
@@ -242,7 +242,7 @@ def test_runs_in_a_local_campaign(local_campaign, controllers):
     assert len(runs) == 2 * len(controllers) and (runs.status == "completed").all()
     assert set(runs["controller.fmu"]) == {f"build/fmus/fmi2/{c}.fmu" for c in controllers}  # path and sha256
     py = runs[runs["controller.fmu"] == "build/fmus/fmi2/controller_py.fmu"]
-    assert len(py) == 2 and (py.rms_pos_error < 3.0).all() and py.rms_west_error.notna().all()
+    assert len(py) == 2 and (py.rms_pos_error < 3.0).all() and py.rms_wind_estimate_error.notna().all()
     assert py["controller.fmu_sha256"].nunique() == 1
 
 

@@ -3,22 +3,65 @@ component.variable, as the standard wiring records them).
 
 Series are sampled at the recording interval; a metric can only see what was
 recorded (the chattering measure, in particular, wants record.interval equal
-to the controller step)."""
+to the controller step).
+
+METRICS names, gives the unit of and defines every metric; docs/metrics.md is
+generated from it (metrics_markdown, write_metrics_doc) and a test keeps the
+committed file equal to what they generate."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-METRIC_NAMES = (
-    "rms_pos_error", "max_pos_error", "rms_pos_error_ss", "max_pos_error_ss", "final_pos_error",
-    "settling_time", "final_west_error", "rms_west_error", "final_west_static_error", "rms_west_static_error",
-    "rms_heading_error", "max_heading_rate",
-    "max_heading_rate_error", "rms_tau_psi", "rms_v_q", "saturation_fraction", "tau_total_variation_rate",
+
+@dataclass(frozen=True)
+class Metric:
+    """One metric of a run: its column name in runs.parquet, unit, definition,
+    and the part of the run it looks at."""
+
+    name: str
+    unit: str
+    description: str
+    window: str = "whole run"
+
+
+# e = |zeta - zeta_d| (plant.x, plant.y against reference.x_d, reference.y_d); the transient
+# window is MetricSettings.transient; t_change is the static wind's change.
+METRICS = (
+    Metric("rms_pos_error", "m", "RMS of the position error e = |(x, y) - (x_d, y_d)|"),
+    Metric("max_pos_error", "m", "largest position error e"),
+    Metric("rms_pos_error_ss", "m", "RMS of the position error e once the transient is over", "t >= transient"),
+    Metric("max_pos_error_ss", "m", "largest position error e once the transient is over", "t >= transient"),
+    Metric("final_pos_error", "m", "position error e at the last recorded time", "last row"),
+    Metric("settling_time", "s", "time after the wind change until e stays within settle_tol for the rest of "
+           "the run (0 if it never leaves it; NaN if it never settles)", "t >= t_change"),
+    Metric("final_wind_estimate_error", "m/s", "|W_hat - W| at the last recorded time: the estimate "
+           "(controller.w_hat_x, w_hat_y) against the full wind (wind.wind_x, wind_y)", "last row"),
+    Metric("rms_wind_estimate_error", "m/s", "RMS of |W_hat - W|, the estimate against the full wind",
+           "t >= transient"),
+    Metric("final_wind_estimate_static_error", "m/s", "|W_hat - W_o| at the last recorded time: the estimate "
+           "against the static wind (wind.static_x, static_y), the part the adaptive law can estimate",
+           "last row"),
+    Metric("rms_wind_estimate_static_error", "m/s", "RMS of |W_hat - W_o|, the estimate against the static wind",
+           "t >= transient"),
+    Metric("rms_heading_error", "rad", "RMS of the heading error wrap(psi - psi_d) into (-pi, pi]",
+           "t >= transient"),
+    Metric("max_heading_rate", "rad/s", "largest |r|, the heading rate of the plant"),
+    Metric("max_heading_rate_error", "rad/s", "largest |e_r| = |r - psi_d'|, the controller's heading-rate "
+           "error (the paper's bounded psi_2 tilde)"),
+    Metric("rms_tau_psi", "N.m", "RMS of the yaw torque command tau_psi"),
+    Metric("rms_v_q", "m/s", "RMS of the forward airspeed command v_q"),
+    Metric("saturation_fraction", "1", "fraction of the recorded rows with |tau_psi| at tau_max"),
+    Metric("tau_total_variation_rate", "N.m/s", "chattering: total variation of tau_psi, sum |tau[k+1] - tau[k]|, "
+           "per second of the run"),
 )
+METRIC_NAMES = tuple(m.name for m in METRICS)
+METRIC_BY_NAME = {m.name: m for m in METRICS}
 
 
 @dataclass
@@ -68,11 +111,11 @@ def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) ->
                                              "controller.w_hat_y"))
     if all(v is not None for v in (wx, wy, hx, hy)):
         ew = np.hypot(hx - wx, hy - wy)
-        out.update(final_west_error=float(ew[-1]), rms_west_error=_rms(ew[ss]))
+        out.update(final_wind_estimate_error=float(ew[-1]), rms_wind_estimate_error=_rms(ew[ss]))
         sx, sy = _col(df, "wind.static_x"), _col(df, "wind.static_y")
         if sx is not None and sy is not None:  # against W_o, the part the adaptive law can estimate
             es = np.hypot(hx - sx, hy - sy)
-            out.update(final_west_static_error=float(es[-1]), rms_west_static_error=_rms(es[ss]))
+            out.update(final_wind_estimate_static_error=float(es[-1]), rms_wind_estimate_static_error=_rms(es[ss]))
     psi, psi_d = _col(df, "plant.psi"), _col(df, "controller.psi_d")
     if psi is not None and psi_d is not None:
         out["rms_heading_error"] = _rms(wrap(psi - psi_d)[ss])
@@ -92,3 +135,53 @@ def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) ->
     if vq is not None:
         out["rms_v_q"] = _rms(vq)
     return out
+
+
+METRICS_DOC = Path("docs") / "metrics.md"  # relative to the project root
+
+
+def metrics_markdown() -> str:
+    """docs/metrics.md: the table of every metric (name, unit, definition,
+    window) and the settings that shape them, generated from METRICS."""
+    defaults = MetricSettings()
+    notes = {"transient": "s: the start of the run the `t >= transient` metrics skip",
+             "settle_tol": "m: the position-error band of `settling_time`",
+             "t_change": "s: the time of the static wind's change (default: the run's wind.t_change)",
+             "tau_max": "N.m: the saturation level of `saturation_fraction` (default: the run's "
+                        "controller.tau_max)"}
+    lines = [
+        "# Metrics",
+        "",
+        "<!-- generated by windquad_cosim.campaign.metrics.write_metrics_doc from METRICS; do not edit -->",
+        "",
+        "Every run of a campaign gets these columns in `runs.parquet`, computed from its recorded series",
+        "(`src/windquad_cosim/campaign/metrics.py`). e is the position error |(x, y) - (x_d, y_d)| of",
+        "`plant.x`, `plant.y` against `reference.x_d`, `reference.y_d`; W_hat is the controller's wind",
+        "estimate (`controller.w_hat_x`, `w_hat_y`), W the wind (`wind.wind_x`, `wind_y`) and W_o its static",
+        "part (`wind.static_x`, `static_y`). A metric whose columns were not recorded, or of a run that did",
+        "not complete, is NaN. Unit `1` is a dimensionless fraction.",
+        "",
+        "| metric | unit | definition | window |",
+        "| --- | --- | --- | --- |",
+        *(f"| `{m.name}` | {m.unit} | {_cell(m.description)} | {m.window} |" for m in METRICS),
+        "",
+        "The windows come from the experiment's `[metrics]` table (MetricSettings):",
+        "",
+        "| setting | default | meaning |",
+        "| --- | --- | --- |",
+        *(f"| `{f.name}` | {getattr(defaults, f.name)} | {notes[f.name]} |" for f in fields(MetricSettings)),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")  # a bar inside a Markdown table cell
+
+
+def write_metrics_doc(path: Path | str) -> Path:
+    """Write metrics_markdown() to path (the project's is docs/metrics.md)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(metrics_markdown())
+    return path

@@ -208,8 +208,9 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
 
 
 def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict]) -> None:
-    """Finished runs measured under other [metrics] settings are measured again
-    from their stored series (the simulation itself is not repeated)."""
+    """Finished runs measured under other [metrics] settings, or without one of
+    today's metrics (a journal written before a metric was added or renamed), are
+    measured again from their stored series (the simulation itself is not repeated)."""
     import pandas as pd
 
     from .worker import MEASURED, run_metrics
@@ -218,8 +219,8 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
     for run in exp.runs:
         entry = journal.get(run.run_id)
         series = directory / "timeseries" / f"{run.run_id}.parquet"
-        if (entry is None or entry.get("metric_settings") == wanted or not series.exists()
-                or entry.get("status") not in MEASURED):
+        if (entry is None or not series.exists() or entry.get("status") not in MEASURED
+                or (entry.get("metric_settings") == wanted and all(n in entry for n in METRIC_NAMES))):
             continue
         entry.update(run_metrics(run.spec, pd.read_parquet(series), wanted))
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json")

@@ -11,7 +11,8 @@ from .exitcodes import ExitCode
 from .format import table
 from .options import ByteSize, PositiveSeconds, parse_sets
 
-SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_west_error", "rms_heading_error", "max_heading_rate")
+SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "rms_heading_error",
+                   "max_heading_rate")
 
 
 @click.command("run-campaign")

@@ -279,7 +279,7 @@ def robustness_figure(rw: pd.DataFrame, speed: float) -> Figure:
     for j, direction in enumerate(("crosswind", "headwind")):
         part = done[(done.dir == direction) | (done.frac == 0)]
         for i, metric, label in ((0, "rms_pos_error_ss", "RMS position error after 5 s [m]"),
-                                 (1, "rms_west_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
+                                 (1, "rms_wind_estimate_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
             grid = part.pivot_table(index="controller.K_s_x", columns="frac", values=metric)
             im = ax[i, j].imshow(grid.to_numpy(), aspect="auto", origin="lower", cmap="viridis",
                                  extent=(-0.05, grid.columns.max() + 0.05, -0.5, len(grid.index) - 0.5))

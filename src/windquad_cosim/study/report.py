@@ -22,25 +22,19 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..campaign.metrics import MetricSettings
+from ..campaign.metrics import METRICS, MetricSettings
 from ..errors import StudyError
 from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
 from .figures import is_categorical, metric_figure, run_figure
 
 MAIN_METRICS = (
-    "rms_pos_error", "max_pos_error_ss", "rms_west_error", "final_west_error",
+    "rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "final_wind_estimate_error",
     "rms_heading_error", "max_heading_rate", "saturation_fraction", "tau_total_variation_rate",
 )
-METRIC_UNITS = {
-    "rms_pos_error": "m", "max_pos_error": "m", "rms_pos_error_ss": "m", "max_pos_error_ss": "m",
-    "final_pos_error": "m", "settling_time": "s", "final_west_error": "m/s", "rms_west_error": "m/s",
-    "final_west_static_error": "m/s", "rms_west_static_error": "m/s",
-    "rms_heading_error": "rad", "max_heading_rate": "rad/s", "max_heading_rate_error": "rad/s",
-    "rms_tau_psi": "N.m", "rms_v_q": "m/s",
-    "saturation_fraction": "-", "tau_total_variation_rate": "N.m/s",
-}
+# from campaign/metrics.py's METRICS (docs/metrics.md); "-" marks a dimensionless fraction
+METRIC_UNITS = {m.name: "-" if m.unit == "1" else m.unit for m in METRICS}
 # the metrics of the comparison tables of a swept FMU
-COMPARISON_METRICS = ("rms_pos_error_ss", "max_pos_error_ss", "rms_west_static_error", "rms_tau_psi",
+COMPARISON_METRICS = ("rms_pos_error_ss", "max_pos_error_ss", "rms_wind_estimate_static_error", "rms_tau_psi",
                       "tau_total_variation_rate")
 STATUS_ORDER = ("completed", "diverged", "discarded", "error", "invalid", "crashed", "timeout")
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate",

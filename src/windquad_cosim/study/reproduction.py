@@ -74,7 +74,7 @@ class Results:
         return pd.read_parquet(self.dir / campaign / "timeseries" / f"{run.run_id}.parquet")
 
 
-def _west_static(df: pd.DataFrame) -> np.ndarray:
+def _wind_static_error(df: pd.DataFrame) -> np.ndarray:
     return np.hypot(df["controller.w_hat_x"] - df["wind.static_x"],
                     df["controller.w_hat_y"] - df["wind.static_y"]).to_numpy()
 
@@ -102,7 +102,7 @@ def _straight_line_claims(r: Results) -> list[Claim]:
                      "the uncompensated loop settles at the offset |W_o|/K_p (within 10 %), the adaptive loop "
                      "at under 0.1 m" if ok else "the offset is not the predicted |W_o|/K_p within 10 %"))
     # -- 2: estimate converges to the static wind, also after the change (fig. 6)
-    es = _west_static(sa)
+    es = _wind_static_error(sa)
     at20 = es[(sa.time < 20).to_numpy()][-1]
     at40 = es[-1]
     ok = at20 < 0.05 and at40 < 0.05
@@ -130,13 +130,14 @@ def _sinusoid_claims(r: Results) -> list[Claim]:
     st = r.run("paper_sinusoid", wind__a_x=0.0, controller__sliding=False)
     va = r.run("paper_sinusoid", wind__a_x=1.0, controller__sliding=False)
     ratio = va.rms_pos_error_ss / st.rms_pos_error_ss
-    est_ratio = va.rms_west_static_error / st.rms_west_static_error
+    est_ratio = va.rms_wind_estimate_static_error / st.rms_wind_estimate_static_error
     verdict = REPRODUCED if ratio > 1.2 and est_ratio > 1.2 else PARTLY if ratio > 1.2 or est_ratio > 1.2 else NOT
     out.append(Claim(4, "4.2, fig. 9", "Adaptive control alone is degraded by the time-varying wind "
                      "(tracking and estimation).",
                      f"RMS error after 5 s: {va.rms_pos_error_ss:.3f} m with varying wind vs "
                      f"{st.rms_pos_error_ss:.3f} m static only (x{ratio:.2f}); RMS |W_hat - W_o|: "
-                     f"{va.rms_west_static_error:.3f} vs {st.rms_west_static_error:.3f} m/s (x{est_ratio:.2f})",
+                     f"{va.rms_wind_estimate_static_error:.3f} vs {st.rms_wind_estimate_static_error:.3f} m/s "
+                     f"(x{est_ratio:.2f})",
                      verdict, "degraded means worse by more than 20 %"))
     # -- 5: adaptive + sliding improves tracking considerably (figs. 10, 12)
     sm = r.run("paper_sinusoid", wind__a_x=1.0, controller__sliding=True)
@@ -147,8 +148,8 @@ def _sinusoid_claims(r: Results) -> list[Claim]:
                      REPRODUCED if gain < 0.7 else PARTLY if gain < 0.9 else NOT,
                      "considerably means the RMS error falls by more than 30 %"))
     # -- 6: the estimate also improves with sliding mode (fig. 10)
-    e_sm, e_va = sm.rms_west_static_error, va.rms_west_static_error
-    f_sm, f_va = sm.final_west_static_error, va.final_west_static_error
+    e_sm, e_va = sm.rms_wind_estimate_static_error, va.rms_wind_estimate_static_error
+    f_sm, f_va = sm.final_wind_estimate_static_error, va.final_wind_estimate_static_error
     verdict = REPRODUCED if e_sm < e_va and f_sm < f_va else PARTLY if e_sm < e_va or f_sm < f_va else NOT
     out.append(Claim(6, "4.2, fig. 10", "The estimate also improves with sliding mode, converging to the static "
                      "wind.",
