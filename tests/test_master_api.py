@@ -12,7 +12,7 @@ import math
 import pyarrow as pa
 import pytest
 
-from master_helpers import CLOCK_INTEGRATOR, EXACT, H, master, open_sim
+from master_helpers import CLOCK_INTEGRATOR, H, master, open_sim
 from windquad_cosim.errors import ExitReason, FmuError, SystemDescriptionError
 from windquad_cosim.master.execution import Simulation
 from windquad_cosim.master.system import load_system
@@ -49,8 +49,9 @@ def test_simulation_api(make_system, fmi_version):
     assert sim.exit_reason is ExitReason.COMPLETED and sim.step_index == 8
     assert sim.step() is False  # ended: no further step
     df = table.to_pandas()
-    assert list(df.columns) == ["time", "clock.y", "integ.x", "amp.y"]
+    assert list(df.columns) == ["time", "step", "clock.y", "integ.x", "amp.y"]
     assert df["time"].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert df["step"].tolist() == [0, 2, 4, 6, 8] and df["step"].dtype == "int64"
     assert df["clock.y"].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
     assert df["amp.y"].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
     # u = 1 over [0, H), then 3: x = H + 3 (t - H)
@@ -74,15 +75,16 @@ def test_set_before_initialize_is_a_start_value(make_system, fmi_version):
 
 
 def test_run_on_the_output_interval_grid(make_system, fmi_version):
-    """Non-dyadic step: times are start + k * (interval/step) * step, as the master counts them."""
+    """Non-dyadic step: the master counts start + k * step; what is recorded is that
+    time on the decimal grid (0.3, not 0.30000000000000004), with k in `step`."""
     path = make_system(CLOCK_INTEGRATOR, ["clock.y -> integ.u"], fmi_version,
                        master=master(step=0.1, stop_time=1.2),
                        record={"interval": 0.3, "variables": ["clock.y", "integ.x"]})
     with Simulation(load_system(path)) as sim:
         df = sim.run().to_pandas()
-    assert list(df.columns) == ["time", "clock.y", "integ.x"]
-    assert df["time"].tolist() == [k * 3 * 0.1 for k in range(5)]
-    assert df["time"].tolist() == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.2], **EXACT)
+    assert list(df.columns) == ["time", "step", "clock.y", "integ.x"]
+    assert df["time"].tolist() == [0.0, 0.3, 0.6, 0.9, 1.2]
+    assert df["step"].tolist() == [0, 3, 6, 9, 12]
     # after a step from t = n * 0.1 (the master's count) the clock's time is t + 0.1
     assert df["clock.y"].tolist() == [0.0] + [(3 * k - 1) * 0.1 + 0.1 for k in range(1, 5)]
 

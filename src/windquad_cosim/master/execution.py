@@ -31,6 +31,7 @@ from .algorithm import Algorithm, PlanItem, Slot, algorithm_for
 from .checks import checked, grid_steps
 from .component import Component, InstancePool, UnpackedFmu
 from .observers import Observer, Recorder
+from .provenance import provenance, series_fields, with_field_metadata
 from .system import SystemSpec
 
 
@@ -364,12 +365,19 @@ class Simulation:
         return self.table()
 
     def table(self) -> pa.Table:
+        """The recording: time (on the decimal grid), step and the recorded
+        variables, with units and descriptions as field metadata and the run's
+        provenance (system, values, FMUs, master, versions) as schema metadata
+        (master/provenance.py)."""
         meta = {"status": (self.exit_reason or ExitReason.COMPLETED).value, "message": self.exit_message,
                 "system": self.spec.name, "step": repr(self.h), "algorithm": self.spec.master.algorithm,
-                "extrapolation": self.spec.master.extrapolation}
+                "extrapolation": self.spec.master.extrapolation, **provenance(self.spec, self.fmus)}
         if self.recorder is None:
-            return pa.table({"time": pa.array([], pa.float64())}, metadata=meta)
-        return self.recorder.table(meta)
+            table = pa.table({"time": pa.array([], pa.float64()), "step": pa.array([], pa.int64())}, metadata=meta)
+            names: list[str] = []
+        else:
+            table, names = self.recorder.table(meta), self.recorder.names
+        return with_field_metadata(table, series_fields(self.spec, self.fmus, names))
 
     def close(self) -> None:
         """Terminate and free every FMU (or, with a pool, reset it for the next

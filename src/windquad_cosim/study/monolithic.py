@@ -1,7 +1,7 @@
 """An independent monolithic reference of the windquad closed loop: Python and
 scipy only, no FMU, no master.
 
-The same equations as the four FMUs (MODEL.md sections 1-4), written once more
+The same equations as the four FMUs (docs/model.md sections 1-4), written once more
 as one ODE and integrated to a tolerance far below any co-simulation error:
 
 - plant (section 1): x' = v_a cos psi + w_x, y' = v_a sin psi + w_y, psi' = r,
@@ -58,6 +58,7 @@ from scipy.integrate import solve_ivp
 from ..errors import MonolithicError
 from ..fmubuild.declaration import load_declaration
 from ..master.checks import grid_steps
+from ..master.observers import grid_times
 from ..paths import models_dir
 
 COMPONENTS = ("plant", "wind", "reference", "controller")
@@ -326,7 +327,8 @@ def spec_parameters(spec) -> dict[str, Any]:
 def recording_times(spec) -> np.ndarray:
     """The times the co-simulation's Recorder writes rows at: every
     record.interval on the master's step grid, from the start to the last full
-    interval before the stop time (the same floating-point values)."""
+    interval before the stop time (the same floating-point values: the decimal
+    grid of master.observers.grid_times)."""
     m = spec.master
     h = float(m.step)
     every = grid_steps(spec.output_interval, h)
@@ -334,7 +336,7 @@ def recording_times(spec) -> np.ndarray:
     if every is None or total is None:
         raise MonolithicError(f"record.interval {spec.output_interval} and stop time {m.stop_time} must be "
                               f"multiples of master.step {h}")
-    return float(m.start_time) + (np.arange(total // every + 1) * every) * h
+    return grid_times(float(m.start_time), h, np.arange(total // every + 1) * every)
 
 
 def reference_for_spec(spec, **kwargs) -> pd.DataFrame:

@@ -1,0 +1,230 @@
+"""What a recording says about itself, so that a Parquet file stands on its own.
+
+- effective_values(spec, fmus): every parameter of every component as the FMU
+  got it: the value the system sets, cast to the variable's type, or else the
+  start value of its modelDescription ("comp.param" -> value).
+- setting_values(spec): the master settings and the recording ("master.step",
+  "master.algorithm", ..., "record.interval") and each component's
+  "comp.step_multiple".
+- provenance(spec, fmus): the schema metadata of a recorded table: the system
+  description, the effective values, the FMUs (path and sha256), the master
+  settings and the package versions, each a JSON string under a `windquad.` key.
+- Field metadata: every column carries `unit` (from the modelDescription;
+  "-" where there is none, with `unit_note` saying why), `description` and,
+  for a variable, `causality`, `variability` and `type`. describe_columns(schema)
+  reads them back.
+
+Keys of the schema metadata (bytes in pyarrow, UTF-8 JSON values):
+
+    windquad.system     the resolved system description (TOML tables as JSON)
+    windquad.values     effective_values: every parameter of every component
+    windquad.settings   setting_values: master settings, recording, step multiples
+    windquad.fmus       component -> {"path", "sha256", "fmi_version", "model"}
+    windquad.master     the master settings (MasterSettings as a table)
+    windquad.versions   package_versions()
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict
+from typing import Any, Mapping
+
+import pyarrow as pa
+
+from .system import SystemSpec
+
+UNIT, DESCRIPTION, UNIT_NOTE = "unit", "description", "unit_note"
+NO_UNIT = "-"  # the unit of a column that has none; its unit_note or description says why
+PARAMETER_CAUSALITIES = ("parameter", "structuralParameter")
+REAL = ("Real", "Float64", "Float32")
+INTEGER = ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Enumeration")
+PREFIX = "windquad."
+
+# The master settings as columns: unit and meaning (the keys of MasterSettings, and the recording).
+SETTINGS = {
+    "master.step": ("s", "base communication step h of the master"),
+    "master.stop_time": ("s", "simulated stop time"),
+    "master.start_time": ("s", "simulated start time"),
+    "master.algorithm": (NO_UNIT, "co-simulation algorithm: jacobi or gauss-seidel"),
+    "master.extrapolation": (NO_UNIT, "input extrapolation over a step: zoh or linear"),
+    "master.order": (NO_UNIT, "fixed Gauss-Seidel order as a JSON list (empty: derived from the connections)"),
+    "master.divergence_limit": (NO_UNIT, "a run whose exchanged |value| exceeds it ends as diverged (a bound "
+                                         "on every exchanged value, each in its own unit)"),
+    "record.interval": ("s", "recording interval of the series"),
+}
+STEP_MULTIPLE = (NO_UNIT, "the component steps every this many base steps (an integer count)")
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def typed_value(var, value: Any) -> Any:
+    """value (a system file's value or a modelDescription start string) as the
+    variable's type makes it: float, int, bool or str; None stays None."""
+    if value is None:
+        return None
+    t = var.type
+    try:
+        if t in REAL:
+            return float(value)
+        if t == "Boolean":
+            return value.strip().lower() in ("true", "1") if isinstance(value, str) else bool(value)
+        if t in INTEGER:
+            return int(value)
+    except (TypeError, ValueError):
+        pass  # e.g. an array start value: kept as its text
+    return value if isinstance(value, (str, int, float, bool)) else str(value)
+
+
+def effective_values(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter of every component as its FMU gets it (see the module
+    docstring), keyed "comp.param", in component order then the FMU's variable
+    order; values the system sets on other variables (an input's start) follow."""
+    out: dict[str, Any] = {}
+    for name, comp in spec.components.items():
+        variables = fmus[name].variables
+        for var in variables.values():
+            if var.causality in PARAMETER_CAUSALITIES:
+                value = comp.parameters.get(var.name, var.start)
+                out[f"{name}.{var.name}"] = typed_value(var, value)
+        for key, value in comp.parameters.items():
+            if f"{name}.{key}" not in out:
+                var = variables.get(key)
+                out[f"{name}.{key}"] = typed_value(var, value) if var is not None else value
+    return out
+
+
+def setting_values(spec: SystemSpec) -> dict[str, Any]:
+    """The master settings, the recording interval and each component's step multiple."""
+    out: dict[str, Any] = {f"master.{k}": v for k, v in asdict(spec.master).items()}
+    out["record.interval"] = float(spec.output_interval)
+    for name, comp in spec.components.items():
+        out[f"{name}.step_multiple"] = int(comp.step_multiple)
+    return out
+
+
+def setting_field(key: str) -> dict[str, str]:
+    """The field metadata of a setting column (a SETTINGS key or comp.step_multiple)."""
+    unit, text = SETTINGS.get(key, STEP_MULTIPLE if key.endswith(".step_multiple") else (NO_UNIT, key))
+    meta = {UNIT: unit, DESCRIPTION: text, "kind": "setting"}
+    if unit == NO_UNIT:
+        meta[UNIT_NOTE] = ("a bound in the unit of each exchanged value" if key == "master.divergence_limit"
+                           else "a name, list or count, not a quantity")
+    return meta
+
+
+def fmu_identity(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, dict[str, str]]:
+    """component -> its FMU: path, sha256, FMI version and model name."""
+    return {name: {"path": str(f.path), "sha256": f.sha256, "fmi_version": str(f.md.fmiVersion),
+                   "model": str(f.md.modelName)} for name, f in fmus.items() if name in spec.components}
+
+
+def package_versions() -> dict[str, str]:
+    """The versions of what produced a result: this package, Python and the libraries."""
+    import fmpy
+    import numpy
+
+    from .. import __version__
+
+    out = {"windquad-cosim": __version__, "python": sys.version.split()[0], "fmpy": fmpy.__version__,
+           "numpy": numpy.__version__, "pyarrow": pa.__version__}
+    try:
+        import pandas
+        out["pandas"] = pandas.__version__
+    except ImportError:  # pragma: no cover - a dependency of the package
+        pass
+    return out
+
+
+def provenance(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, str]:
+    """The schema metadata of a recorded table (see the module docstring)."""
+    return {
+        PREFIX + "system": _json(spec.raw),
+        PREFIX + "values": _json(effective_values(spec, fmus)),
+        PREFIX + "settings": _json(setting_values(spec)),
+        PREFIX + "fmus": _json(fmu_identity(spec, fmus)),
+        PREFIX + "master": _json(asdict(spec.master)),
+        PREFIX + "versions": _json(package_versions()),
+    }
+
+
+def read_provenance(schema: pa.Schema) -> dict[str, Any]:
+    """The `windquad.` schema metadata of a table or Parquet file, JSON decoded
+    (key without the prefix -> value); the other keys as text."""
+    out: dict[str, Any] = {}
+    for key, value in (schema.metadata or {}).items():
+        k, v = key.decode(), value.decode()
+        if k.startswith(PREFIX):
+            try:
+                out[k[len(PREFIX):]] = json.loads(v)
+            except json.JSONDecodeError:
+                out[k[len(PREFIX):]] = v
+        elif k != "ARROW:schema":
+            out[k] = v
+    return out
+
+
+def variable_unit(var) -> str | None:
+    """The unit of a modelDescription variable (its own or its declared type's)."""
+    unit = getattr(var, "unit", None)
+    if not unit and getattr(var, "declaredType", None) is not None:
+        unit = getattr(var.declaredType, "unit", None)
+    return unit or None
+
+
+def variable_field(var, component: str = "") -> dict[str, str]:
+    """The field metadata of a recorded variable: unit, description, causality,
+    variability and type from the modelDescription."""
+    unit = variable_unit(var)
+    meta = {UNIT: unit or NO_UNIT, DESCRIPTION: (var.description or "").strip() or var.name,
+            "causality": str(var.causality), "variability": str(var.variability), "type": str(var.type),
+            "kind": "variable"}
+    if component:
+        meta["component"] = component
+    if unit is None:
+        meta[UNIT_NOTE] = (f"{var.type}: a count, index or switch" if var.type not in REAL
+                           else "the modelDescription declares no unit (dimensionless)")
+    return meta
+
+
+TIME_FIELD = {UNIT: "s", DESCRIPTION: "simulated time on the decimal grid: master.start_time + step * "
+              "master.step, rounded to the decimals of the two (master/observers.py)", "kind": "time"}
+STEP_FIELD = {UNIT: NO_UNIT, DESCRIPTION: "base-step index k of the row: time = master.start_time + k * "
+              "master.step", UNIT_NOTE: "an integer count of base steps", "kind": "time"}
+RUN_ID_FIELD = {UNIT: NO_UNIT, DESCRIPTION: "the run's id: a content hash of what determines its result",
+                UNIT_NOTE: "an identifier", "kind": "bookkeeping"}
+
+
+def series_fields(spec: SystemSpec, fmus: Mapping[str, Any], names: list[str]) -> dict[str, dict[str, str]]:
+    """The field metadata of a recording's columns: time, step and every recorded comp.var."""
+    out = {"time": TIME_FIELD, "step": STEP_FIELD, "run_id": RUN_ID_FIELD}
+    for name in names:
+        comp, _, var = name.partition(".")
+        variable = fmus[comp].variables.get(var) if comp in fmus else None
+        out[name] = (variable_field(variable, comp) if variable is not None else
+                     {UNIT: NO_UNIT, DESCRIPTION: f"{name}: optional, and this run's FMU does not have it "
+                      "(all NaN)", UNIT_NOTE: "absent from the FMU", "kind": "variable"})
+    return out
+
+
+def with_field_metadata(table: pa.Table, fields: Mapping[str, Mapping[str, str]]) -> pa.Table:
+    """table with fields[name] as the metadata of each column that has an entry."""
+    schema = pa.schema([f.with_metadata({**(f.metadata or {}), **{k.encode(): str(v).encode() for k, v in
+                                                                   fields[f.name].items()}})
+                        if f.name in fields else f for f in table.schema], metadata=table.schema.metadata)
+    return pa.Table.from_arrays(table.columns, schema=schema)
+
+
+def describe_columns(schema: pa.Schema) -> list[dict[str, str]]:
+    """Every column of a schema with its type, unit and description (from the
+    field metadata; "" where a file predates it)."""
+    rows = []
+    for f in schema:
+        meta = {k.decode(): v.decode() for k, v in (f.metadata or {}).items()}
+        rows.append({"column": f.name, "type": str(f.type), "unit": meta.get(UNIT, ""),
+                     "description": meta.get(DESCRIPTION, ""), "note": meta.get(UNIT_NOTE, ""),
+                     "kind": meta.get("kind", ""), "causality": meta.get("causality", "")})
+    return rows
