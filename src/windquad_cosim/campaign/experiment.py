@@ -73,6 +73,7 @@ class Experiment:
     metric_settings: MetricSettings
     description: str = ""
     report: dict = field(default_factory=dict)
+    overrides: dict[str, Any] = field(default_factory=dict)  # the --set values, as given
 
 
 def _nested(key: str, value: Any) -> dict:
@@ -242,6 +243,7 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
     for key in overrides or {}:
         _check_key(key, data, "--set", problems)
     _raise(problems, path)
+    given = dict(overrides or {})
     overrides = {k: (str(Path(str(v)).resolve()) if k.endswith(".fmu") and not str(v).startswith("@") else v)
                  for k, v in (overrides or {}).items()}
     data = _apply(data, overrides)
@@ -263,7 +265,8 @@ def load_experiment(path: Path | str, overrides: dict[str, Any] | None = None) -
         raise SystemDescriptionError(unique[:30] + ([f"... and {len(unique) - 30} more"] if len(unique) > 30 else []),
                                      str(path))
     return Experiment(name=name, source=path, data=data, runs=runs, swept=plan.columns(), metric_settings=settings,
-                      description=str(campaign.get("description", "")), report=dict(data.get("report", {})))
+                      description=str(campaign.get("description", "")), report=dict(data.get("report", {})),
+                      overrides=given)
 
 
 def _raise(problems: list[str], path: Path) -> None:

@@ -1,10 +1,17 @@
 """Running a campaign: the experiment's runs on local worker processes or on
 a Dask cluster, into results/<campaign>/:
 
-    runs.parquet         one row per run: bookkeeping, parameters (comp.param), metrics
-    timeseries/          one Parquet file per run (a dataset with a run_id column)
-    manifest.json        the experiment as run, FMU sha256s, versions, git revision, times, host
-    runs/<run_id>.json   the journal: a finished run's row, written the moment it finishes
+    runs.parquet         one row per run: bookkeeping, every effective value (every parameter
+                         of every component, comp.param), the master settings (master.X,
+                         record.interval, comp.step_multiple), the FMUs (comp.fmu,
+                         comp.fmu_sha256), the command line's overrides (JSON), the metrics;
+                         each column's unit and meaning in its field metadata
+    timeseries/          one Parquet file per run (a dataset with a run_id column), with
+                         units as field metadata and the run's provenance as schema metadata
+    manifest.json        the experiment as run, FMU sha256s, versions, git revision, host, and
+                         `invocations`: every command that worked on the folder, appended
+    runs/<run_id>.json   the journal: a finished run's row and its system description,
+                         written the moment it finishes
 
 Every file is written atomically, so killing the campaign at any moment loses
 no finished run; the same command again runs only what has no journal entry."""
@@ -22,22 +29,42 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any, Callable, Iterable
 
 import pyarrow as pa
 
-from .. import __version__
 from ..errors import CampaignError, ExitReason, ProjectNotFoundError
+from ..master.component import unpack
+from ..master.provenance import effective_values, package_versions, setting_values
 from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import FolderLock, campaign_folder, move, remove
-from .metrics import METRIC_NAMES
+from .metrics import METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "reused")  # reused: the run's FMU instances were reset, not loaded
+
+# unit and meaning of the columns of runs.parquet that are not values or metrics
+BOOKKEEPING_FIELDS = {
+    "run_id": ("-", "the run's id: a content hash of its FMUs, values, connections, master settings and recording"),
+    "index": ("-", "the run's position in the experiment's design"),
+    "status": ("-", "how the run ended: completed, terminated, diverged, discarded, error, invalid, crashed, "
+                    "timeout or out_of_memory"),
+    "message": ("-", "why the run ended as it did (empty when completed)"),
+    "replicate": ("-", "the replicate number of the design point (0 without replicates)"),
+    "wall_time_s": ("s", "wall-clock time of the run, set-up to written series"),
+    "setup_s": ("s", "wall-clock time to load (or reset) the FMUs and set their values"),
+    "init_s": ("s", "wall-clock time of the initialisation mode"),
+    "step_s": ("s", "wall-clock time of the stepping"),
+    "write_s": ("s", "wall-clock time to measure the metrics and write the series"),
+    "reused": ("-", "whether the run's FMU instances were reset from an earlier run instead of loaded"),
+    "overrides": ("-", "the command line's --set values of the invocation that ran the run, as JSON"),
+}
+FMU_FIELDS = {"fmu": "the component's FMU file (relative to the project when inside it)",
+              "fmu_sha256": "the sha256 of the component's FMU file"}
 
 
 EXECUTORS = ("local", "dask")
@@ -92,7 +119,7 @@ class CampaignResult:
 def task_of(run: Run, exp: Experiment, directory: Path) -> RunTask:
     return RunTask(run_id=run.run_id, index=run.index, data=run.data, source=f"{exp.source} run {run.index}",
                    timeseries=str(directory / "timeseries" / f"{run.run_id}.parquet"),
-                   metrics=asdict(exp.metric_settings))
+                   metrics=asdict(exp.metric_settings), overrides=dict(exp.overrides))
 
 
 def read_journal(directory: Path) -> dict[str, dict]:
@@ -106,18 +133,77 @@ def read_journal(directory: Path) -> dict[str, dict]:
     return entries
 
 
+def run_values(run: Run) -> dict[str, Any]:
+    """Every effective value of a run: every parameter of every component as its
+    FMU gets it (the start value where nothing sets it), then the master
+    settings, the recording interval and the step multiples."""
+    fmus = {name: unpack(comp.fmu) for name, comp in run.spec.components.items()}
+    return {**effective_values(run.spec, fmus), **setting_values(run.spec)}
+
+
 def _row(run: Run, entry: dict, exp: Experiment) -> dict:
     row = {k: entry.get(k) for k in BOOKKEEPING}
     row.update(run_id=run.run_id, index=run.index, replicate=run.replicate)
-    for key in exp.swept:
-        row[key] = run.values.get(key)
+    values = run_values(run)
+    for key in exp.swept:  # the design's keys first, as the FMU got them
+        row[key] = values.get(key, run.values.get(key))
+    row.update(values)
     for name, comp in run.spec.components.items():
         row[f"{name}.fmu"] = _display_path(comp.fmu)
         row[f"{name}.fmu_sha256"] = run.fmu_sha256[name]
+    row["overrides"] = json.dumps(entry.get("overrides", exp.overrides), sort_keys=True, default=str)
     for name in METRIC_NAMES:
         value = entry.get(name)
         row[name] = float(value) if value is not None else float("nan")
     return row
+
+
+def column_array(values: list) -> pa.Array:
+    """One runs.parquet column with one type across runs: bool, int64, float64
+    (numbers, and booleans among numbers), else text (lists and tables as JSON)."""
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.array(values, pa.int64())
+    if all(isinstance(v, (int, float)) for v in present):
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    return pa.array([v if v is None or isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
+                     for v in values], pa.string())
+
+
+def runs_fields(exp: Experiment, columns: Iterable[str]) -> dict[str, dict[str, str]]:
+    """The field metadata (unit, description, kind) of every column of runs.parquet."""
+    from ..master.provenance import NO_UNIT, SETTINGS, UNIT_NOTE, setting_field, variable_field
+
+    variables: dict[str, Any] = {}
+    for run in exp.runs:  # a swept FMU: the first run whose FMU has the variable describes it
+        for name, comp in run.spec.components.items():
+            for var in unpack(comp.fmu).variables.values():
+                variables.setdefault(f"{name}.{var.name}", var)
+    out: dict[str, dict[str, str]] = {}
+    for col in columns:
+        comp, _, rest = col.partition(".")
+        if col in BOOKKEEPING_FIELDS:
+            unit, text = BOOKKEEPING_FIELDS[col]
+            out[col] = {"unit": unit, "description": text, "kind": "bookkeeping"}
+            if unit == NO_UNIT:
+                out[col][UNIT_NOTE] = "bookkeeping"
+        elif col in METRIC_BY_NAME:
+            m = METRIC_BY_NAME[col]
+            out[col] = {"unit": m.unit, "description": f"{m.description} ({m.window}; docs/metrics.md)",
+                        "kind": "metric"}
+        elif col in SETTINGS or rest == "step_multiple":
+            out[col] = setting_field(col)
+        elif rest in FMU_FIELDS:
+            out[col] = {"unit": NO_UNIT, "description": f"{comp}: {FMU_FIELDS[rest]}", "kind": "fmu",
+                        UNIT_NOTE: "a file name or a hash"}
+        elif col in variables:
+            out[col] = {**variable_field(variables[col], comp), "kind": "parameter"}
+        else:
+            out[col] = {"unit": NO_UNIT, "description": f"{col}: a value the system sets", "kind": "parameter",
+                        UNIT_NOTE: "not a variable of the component's FMU"}
+    return out
 
 
 def _display_path(path: Path) -> str:
@@ -129,11 +215,16 @@ def _display_path(path: Path) -> str:
 
 
 def write_runs_table(exp: Experiment, directory: Path, journal: dict[str, dict]) -> pa.Table:
+    """runs.parquet from the journal: one row per finished run (see the module docstring)."""
+    from ..master.provenance import with_field_metadata
+
     rows = [_row(run, journal[run.run_id], exp) for run in exp.runs if run.run_id in journal]
     if rows:
-        table = pa.Table.from_pylist(rows)
+        names = list(dict.fromkeys(k for row in rows for k in row))
+        table = pa.table({k: column_array([row.get(k) for row in rows]) for k in names})
     else:
         table = pa.table({k: pa.array([], pa.string()) for k in ("run_id", "status", "message")})
+    table = with_field_metadata(table, runs_fields(exp, table.column_names))
     write_parquet_atomic(table, directory / "runs.parquet")
     return table
 
@@ -147,12 +238,7 @@ def _git_revision() -> str | None:
 
 
 def _versions() -> dict[str, str]:
-    import fmpy
-    import numpy
-    import pandas
-
-    return {"windquad-cosim": __version__, "python": sys.version.split()[0], "fmpy": fmpy.__version__,
-            "numpy": numpy.__version__, "pyarrow": pa.__version__, "pandas": pandas.__version__}
+    return package_versions()
 
 
 def _fmus_in_use(exp: Experiment) -> dict[str, dict[str, str]]:
@@ -165,8 +251,36 @@ def _fmus_in_use(exp: Experiment) -> dict[str, dict[str, str]]:
     return out
 
 
+def previous_invocations(directory: Path) -> list[dict]:
+    """The invocations an existing manifest.json records; a manifest written
+    before they were kept gives its one invocation (what ran is then unknown)."""
+    try:
+        old = json.loads((Path(directory) / "manifest.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return []
+    if isinstance(old.get("invocations"), list):
+        return list(old["invocations"])
+    if "command" not in old:
+        return []
+    return [{"command": old.get("command"), "executor": old.get("executor"), "workers": old.get("workers"),
+             "started": old.get("started"), "finished": old.get("finished"), "counts": old.get("counts"),
+             "ran": None}]
+
+
+def new_invocation(exp: Experiment, options: CampaignOptions, started: str) -> dict:
+    """The record of this invocation in manifest.json's `invocations` (completed as runs finish)."""
+    return {"command": " ".join(sys.argv), "executor": options.executor, "workers": options.workers,
+            "run_timeout_s": options.run_timeout, "fresh": options.fresh, "retry_failed": options.retry_failed,
+            "overrides": dict(exp.overrides), "git_revision": _git_revision(), "started": started,
+            "finished": None, "counts": {}, "ran": []}
+
+
 def write_manifest(exp: Experiment, directory: Path, options: CampaignOptions, started: str,
-                   finished: str | None, counts: dict[str, int]) -> None:
+                   finished: str | None, counts: dict[str, int], invocations: list[dict] | None = None) -> None:
+    """manifest.json: the experiment as run and the folder's history. `invocations`
+    lists every command that worked on the folder, oldest first (the last one is this
+    invocation; --fresh keeps the history too); the top-level command, executor and
+    times are the latest invocation's, counts are over every run in the folder."""
     write_json_atomic({
         "campaign": exp.name, "description": exp.description, "experiment": str(exp.source),
         "experiment_data": exp.data, "swept": exp.swept, "runs": len(exp.runs),
@@ -175,12 +289,13 @@ def write_manifest(exp: Experiment, directory: Path, options: CampaignOptions, s
         "started": started, "finished": finished, "host": platform.node(), "platform": platform.platform(),
         "git_revision": _git_revision(), "versions": _versions(), "counts": counts,
         "executor": options.executor, "workers": options.workers, "run_timeout_s": options.run_timeout,
-        "command": " ".join(sys.argv),
+        "command": " ".join(sys.argv), "overrides": dict(exp.overrides),
+        "invocations": invocations if invocations is not None else previous_invocations(directory),
     }, directory / "manifest.json")
 
 
 FRESH_DELETES = ("runs", "timeseries", ".tmp", "runs.parquet", "manifest.json", "report.md", "report.html",
-                 "report_files")
+                 "report_files", "reruns")
 
 
 def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict[str, dict]:
@@ -306,18 +421,22 @@ def run_campaign(exp: Experiment, options: CampaignOptions,
 
 def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask_client,
                 on_result: Callable[[dict], None] | None) -> CampaignResult:
+    history = previous_invocations(directory)  # before --fresh deletes the manifest: the history stays
     try:
         journal = _prepare(exp, directory, options)
     except BaseException:
         _close_dask(dask_client)
         raise
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    invocation = new_invocation(exp, options, started)
+    invocations = [*history, invocation]
     todo = [r for r in exp.runs if r.run_id not in journal]
     counts: dict[str, int] = {}
     for entry in journal.values():
         counts[entry["status"]] = counts.get(entry["status"], 0) + 1
-    write_manifest(exp, directory, options, started, None, counts)
+    write_manifest(exp, directory, options, started, None, counts, invocations)
     write_runs_table(exp, directory, journal)
+    by_id = {r.run_id: r for r in exp.runs}
     tasks = [task_of(r, exp, directory) for r in todo]
     results = _dask_results(tasks, options, dask_client[0]) if dask_client else _local_results(tasks, options)
     bar = None
@@ -329,9 +448,14 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     ran = 0
     try:
         for result in results:
+            run = by_id.get(result["run_id"])
+            # the journal alone reproduces the run (windquad rerun): its system description and overrides
+            result = {**result, "system": run.data if run is not None else None, "overrides": dict(exp.overrides)}
             write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json")
             journal[result["run_id"]] = result
             counts[result["status"]] = counts.get(result["status"], 0) + 1
+            invocation["counts"][result["status"]] = invocation["counts"].get(result["status"], 0) + 1
+            invocation["ran"].append(result["run_id"])
             ran += 1
             if bar is not None:
                 failed = sum(n for s, n in counts.items() if s != ExitReason.COMPLETED.value)
@@ -341,6 +465,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
                 on_result(result)
             if time.monotonic() - last_table > 5.0:  # partial results stay readable during long campaigns
                 write_runs_table(exp, directory, journal)
+                write_manifest(exp, directory, options, started, None, counts, invocations)
                 last_table = time.monotonic()
     finally:
         results.close()  # stops the workers at once, also on Ctrl-C
@@ -349,6 +474,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
             bar.close()
         write_runs_table(exp, directory, journal)
         finished = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        write_manifest(exp, directory, options, started, finished, counts)
+        invocation["finished"] = finished
+        write_manifest(exp, directory, options, started, finished, counts, invocations)
     return CampaignResult(directory=directory, total=len(exp.runs), ran=ran, skipped=len(exp.runs) - len(todo),
                           counts=counts)

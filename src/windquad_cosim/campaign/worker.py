@@ -15,6 +15,7 @@ parent's pid between runs for the rest. A run's memory can be bounded
 from __future__ import annotations
 
 import ctypes
+import json
 import multiprocessing as mp
 import os
 import resource
@@ -73,6 +74,20 @@ class RunTask:
     source: str                    # where it came from, for messages
     timeseries: str                # the Parquet file its series goes to
     metrics: dict = field(default_factory=dict)  # the experiment's [metrics] settings
+    overrides: dict = field(default_factory=dict)  # the command line's --set values (provenance only)
+
+
+def campaign_series(table: pa.Table, task: RunTask) -> pa.Table:
+    """A run's recording as its timeseries file holds it: a `run_id` column first,
+    the recording's units and provenance kept (master/provenance.py), and the run
+    id, index and the command line's overrides added to the schema metadata."""
+    from ..master.provenance import PREFIX, RUN_ID_FIELD, with_field_metadata
+
+    meta = {**{k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()},
+            PREFIX + "run_id": task.run_id, PREFIX + "index": str(task.index),
+            PREFIX + "overrides": json.dumps(task.overrides, sort_keys=True, default=str)}
+    table = table.add_column(0, "run_id", pa.array([task.run_id] * table.num_rows, pa.string()))
+    return with_field_metadata(table.replace_schema_metadata(meta), {"run_id": RUN_ID_FIELD})
 
 
 def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
@@ -107,8 +122,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
             out.update(run_metrics(spec, table.to_pandas(), task.metrics))
-        table = table.add_column(0, "run_id", pa.array([task.run_id] * table.num_rows, pa.string()))
-        write_parquet_atomic(table.replace_schema_metadata(None), Path(task.timeseries))
+        write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
     return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -32,7 +33,8 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
               help="Run this design point of an experiment with a [design] (its index in "
                    "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the recorded series to this Parquet file.")
+              help="Write the recorded series to this Parquet file, with every column's unit and the run's "
+                   "provenance (system, values, FMUs and sha256, master settings, versions) as metadata.")
 def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
              extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None) -> None:
     """Run one simulation of EXPERIMENT and print a summary.
@@ -42,6 +44,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     (diverged, an FMU error, ...)."""
     from ..campaign.metrics import compute_metrics
     from ..campaign.results_io import write_parquet_atomic
+    from ..master.provenance import PREFIX
 
     overrides = dict(sets)
     for key, value in (("master.stop_time", stop_time), ("master.step", step), ("master.algorithm", algorithm),
@@ -52,8 +55,13 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     t0 = time.perf_counter()
     table, reason, message = _run(spec)
     wall = time.perf_counter() - t0
-    if out:
-        write_parquet_atomic(table, out)
+    if out:  # the recording's provenance, plus what this command line changed
+        meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+        meta[PREFIX + "overrides"] = json.dumps(overrides, sort_keys=True, default=str)
+        meta[PREFIX + "experiment"] = str(experiment.resolve())
+        if point is not None:
+            meta[PREFIX + "point"] = str(point)
+        write_parquet_atomic(table.replace_schema_metadata(meta), out)
     m = compute_metrics(table.to_pandas()) if reason.ok else {"final_pos_error": math.nan}
     said = message if message.startswith(reason.value) else f"{reason.value}{' - ' + message if message else ''}"
     click.echo(f"{spec.name}: {said}")
