@@ -32,7 +32,8 @@ def invoke(*args: str | Path) -> click.testing.Result:
 
 
 def test_every_command_is_registered():
-    assert COMMANDS == ["accuracy", "check-interface", "report", "reproduce", "run-campaign", "simulate"]
+    assert COMMANDS == ["accuracy", "check-interface", "columns", "report", "reproduce", "rerun", "run-campaign",
+                        "simulate"]
 
 
 @pytest.mark.parametrize("flag", ["-h", "--help"])

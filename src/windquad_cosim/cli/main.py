@@ -11,10 +11,12 @@ import click
 from ..errors import WindquadError
 from .accuracy import accuracy
 from .campaign import run_campaign_cmd
+from .columns import columns
 from .exitcodes import PackageError
 from .interface import check_interface_cmd
 from .report import report
 from .reproduce import reproduce
+from .rerun import rerun
 from .simulate import simulate
 
 PROJECT_ENV = "WINDQUAD_PROJECT"  # windquad_cosim.paths reads it
@@ -47,6 +49,8 @@ def main(project: Path | None) -> None:
       windquad run-campaign experiments/robustness_gust.toml --dry-run
       windquad run-campaign experiments/robustness_gust.toml --workers 2 --run-timeout 60
       windquad report results/robustness_gust
+      windquad columns results/robustness_gust
+      windquad rerun results/robustness_gust RUN_ID
       windquad accuracy results/step_size_study
       windquad reproduce results
       windquad check-interface build/fmus/fmi2/my_ctrl.fmu --role controller
@@ -68,7 +72,7 @@ def main(project: Path | None) -> None:
 
 
 # The one registration point: every command of `windquad`.
-for _command in (simulate, run_campaign_cmd, report, accuracy, reproduce, check_interface_cmd):
+for _command in (simulate, run_campaign_cmd, rerun, columns, report, accuracy, reproduce, check_interface_cmd):
     main.add_command(_command)
 
 

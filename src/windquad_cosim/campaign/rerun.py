@@ -1,0 +1,173 @@
+"""Reproducing one stored run of a campaign from its row and journal alone
+(`windquad rerun RESULTS_DIR RUN_ID`).
+
+The journal entry (runs/<run_id>.json) holds the run's resolved system
+description (or, for a journal written before it did, the timeseries file's
+`windquad.system` metadata does); runs.parquet's row holds every effective
+value and each FMU's sha256. Before anything runs, the FMUs the description
+names must have the sha256 of the row and the description must give every
+value of the row: otherwise the run cannot be the same and the rerun says
+which FMU or value differs. The run is then executed as a campaign worker
+executes it (worker.execute_run) into a new file, and compared exactly with
+the stored series: every column, every value, bit for bit (NaN included)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..errors import CampaignError, SystemDescriptionError
+from ..master.component import unpack
+from ..master.provenance import effective_values, read_provenance, setting_values
+from ..master.system import parse_system
+from .worker import RunTask, execute_run
+
+RERUNS = "reruns"  # RESULTS_DIR/reruns/<run_id>.parquet: where a rerun goes by default
+
+
+@dataclass
+class RerunResult:
+    run_id: str
+    out: Path                       # the new series
+    stored: Path | None             # the stored series it was compared with (None: there is none)
+    status: str                     # how the rerun ended
+    differences: list[str] = field(default_factory=list)  # empty: identical
+
+    @property
+    def identical(self) -> bool | None:
+        """Whether the rerun's series equals the stored one exactly (None: nothing to compare)."""
+        return None if self.stored is None else not self.differences
+
+
+def find_run(results_dir: Path, run_id: str) -> dict[str, Any]:
+    """The row of runs.parquet of run_id (a unique prefix will do)."""
+    path = Path(results_dir) / "runs.parquet"
+    if not path.is_file():
+        raise CampaignError(f"{results_dir} has no runs.parquet: is it a campaign's results folder?")
+    rows = pq.read_table(path).to_pylist()
+    found = [r for r in rows if str(r.get("run_id", "")).startswith(run_id)]
+    if len(found) != 1:
+        some = ", ".join(str(r.get("run_id")) for r in rows[:5])
+        raise CampaignError(f"{path}: {'no run' if not found else f'{len(found)} runs'} with id {run_id!r}"
+                            + (f" (ids: {some}{', ...' if len(rows) > 5 else ''})" if not found else ""))
+    return found[0]
+
+
+def default_rerun_path(results_dir: Path, run_id: str) -> Path:
+    """RESULTS_DIR/reruns/<run_id>.parquet, or .2, .3, ... when taken: never an existing file."""
+    folder = Path(results_dir) / RERUNS
+    path, n = folder / f"{run_id}.parquet", 1
+    while path.exists():
+        n += 1
+        path = folder / f"{run_id}.{n}.parquet"
+    return path
+
+
+def _system_of(results_dir: Path, run_id: str, stored: Path | None) -> tuple[dict, dict]:
+    """(the run's system description, its journal entry)."""
+    journal = Path(results_dir) / "runs" / f"{run_id}.json"
+    entry: dict = {}
+    if journal.is_file():
+        entry = json.loads(journal.read_text())
+    system = entry.get("system")
+    if system is None and stored is not None:
+        system = read_provenance(pq.read_schema(stored)).get("system")
+    if not isinstance(system, dict):
+        raise CampaignError(f"run {run_id}: neither its journal ({journal}) nor its series holds the run's system "
+                            "description (written by an older windquad): it cannot be rerun from its results; "
+                            "run the campaign again")
+    return system, entry
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, (list, dict)):
+        a = json.dumps(a, sort_keys=True, default=str)
+    return a == b or (isinstance(a, (int, float)) and isinstance(b, (int, float)) and float(a) == float(b))
+
+
+def check_reproducible(spec, row: dict[str, Any]) -> list[str]:
+    """What keeps a run from being the run of row: an FMU whose sha256 is not the
+    row's, a value the description gives otherwise than the row."""
+    problems = []
+    fmus = {}
+    for name, comp in spec.components.items():
+        fmus[name] = unpack(comp.fmu)
+        want = row.get(f"{name}.fmu_sha256")
+        if want is not None and fmus[name].sha256 != want:
+            problems.append(f"{name}: {comp.fmu} has sha256 {fmus[name].sha256[:16]}..., the run's FMU had "
+                            f"{want[:16]}... (rebuilt or changed since the run)")
+    if problems:
+        return problems
+    values = {**effective_values(spec, fmus), **setting_values(spec)}
+    for key, value in values.items():
+        if key in row and not _same(value, row[key]):
+            problems.append(f"{key}: the description gives {value!r}, the run's row {row[key]!r}")
+    return problems
+
+
+def series_differences(new: pa.Table, stored: pa.Table) -> list[str]:
+    """How two recorded series differ, exactly: columns, rows, and every value
+    compared bit for bit (a float's bits, so NaN equals NaN and 0.0 is not -0.0)."""
+    out = []
+    if new.column_names != stored.column_names:
+        out.append(f"columns differ: {new.column_names} vs {stored.column_names}")
+        return out
+    if new.num_rows != stored.num_rows:
+        out.append(f"{new.num_rows} rows vs {stored.num_rows} stored")
+        return out
+    for name in new.column_names:
+        a, b = new.column(name), stored.column(name)
+        if a.type != b.type:
+            out.append(f"{name}: type {a.type} vs {b.type}")
+        elif pa.types.is_floating(a.type):
+            x, y = a.to_numpy(), b.to_numpy()
+            bad = np.nonzero(x.view(np.int64) != y.view(np.int64))[0]
+            if bad.size:
+                i = int(bad[0])
+                out.append(f"{name}: {bad.size} values differ, first at row {i}: {x[i]!r} vs {y[i]!r}")
+        elif not a.equals(b):
+            out.append(f"{name}: values differ")
+    return out
+
+
+def rerun(results_dir: Path | str, run_id: str, out: Path | str | None = None) -> RerunResult:
+    """Run one stored run again (see the module docstring) into `out` (a file, or
+    a folder that gets <run_id>.parquet; default: default_rerun_path), never over
+    the stored series, and compare it with the stored series."""
+    results_dir = Path(results_dir)
+    row = find_run(results_dir, run_id)
+    run_id = str(row["run_id"])
+    stored = results_dir / "timeseries" / f"{run_id}.parquet"
+    stored = stored if stored.is_file() else None
+    if out is None:
+        target = default_rerun_path(results_dir, run_id)
+    else:
+        target = Path(out)
+        if target.is_dir() or str(out).endswith(("/", "\\")):
+            target = target / f"{run_id}.parquet"
+    if stored is not None and target.resolve() == stored.resolve():
+        raise CampaignError(f"{target} is the stored series of run {run_id}: a rerun never overwrites it; "
+                            "name another file")
+    system, entry = _system_of(results_dir, run_id, stored)
+    source = f"{results_dir} run {run_id}"
+    spec = parse_system(system, source)
+    problems = check_reproducible(spec, row)
+    if problems:
+        raise SystemDescriptionError(problems, f"{source} cannot be reproduced")
+    task = RunTask(run_id=run_id, index=int(row.get("index") or 0), data=system, source=source,
+                   timeseries=str(target), metrics=dict(entry.get("metric_settings") or {}),
+                   overrides=dict(entry.get("overrides") or json.loads(row.get("overrides") or "{}")))
+    result = execute_run(task)
+    if not target.is_file():
+        raise CampaignError(f"run {run_id} ended {result['status']} without a series: {result.get('message', '')}")
+    diffs = series_differences(pq.read_table(target), pq.read_table(stored)) if stored is not None else []
+    return RerunResult(run_id=run_id, out=target, stored=stored, status=str(result["status"]), differences=diffs)

@@ -1,0 +1,38 @@
+"""`windquad rerun RESULTS_DIR RUN_ID`: one stored run again, compared with its stored series."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .exitcodes import ExitCode
+from .options import ResultsDir
+
+
+@click.command()
+@click.argument("results_dir", type=ResultsDir("runs.parquet"))
+@click.argument("run_id")
+@click.option("--out", type=click.Path(path_type=Path),
+              help="Write the new series to this Parquet file, or into this folder as RUN_ID.parquet "
+                   "(default: RESULTS_DIR/reruns/RUN_ID.parquet, numbered when taken; never the stored series).")
+def rerun(results_dir: Path, run_id: str, out: Path | None) -> None:
+    """Reproduce one run of a campaign from its row and journal alone.
+
+    RESULTS_DIR is a campaign's results folder; RUN_ID a run's id (a unique prefix
+    will do). The run's FMUs must have the sha256 its row records. The new series
+    is compared with the stored one exactly, value by value; exits 1 if they
+    differ or the run cannot be reproduced."""
+    from ..campaign.rerun import rerun as rerun_run
+
+    result = rerun_run(results_dir, run_id, out)
+    click.echo(f"run {result.run_id}: {result.status}; series written to {result.out}")
+    if result.stored is None:
+        click.echo("  no stored series to compare with")
+    elif result.identical:
+        click.echo(f"  identical to the stored series {result.stored} (every value compared exactly)")
+    else:
+        click.echo(f"  differs from the stored series {result.stored}:")
+        for line in result.differences[:20]:
+            click.echo(f"    {line}")
+        raise click.exceptions.Exit(ExitCode.FAILED)
