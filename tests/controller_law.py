@@ -1,4 +1,4 @@
-"""The controller of MODEL.md section 4 in plain Python: the reference the
+"""The controller of docs/model.md section 4 in plain Python: the reference the
 controller FMU is tested against. It is a transcription of the discrete law,
 kept in the same words (and the same order of arithmetic) as the comment at
 the top of fmus/models/controller/model.c:
@@ -33,7 +33,7 @@ import math
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 
-DEFAULTS = {  # MODEL.md section 5
+DEFAULTS = {  # docs/model.md section 5
     "K_p_x": 1.0, "K_p_y": 1.0, "Lambda_x": 0.5, "Lambda_y": 0.5, "K_s_x": 2.0, "K_s_y": 2.0,
     "phi": 0.2, "eps": 0.25, "omega_f": 20.0, "tau_max": 50.0, "I_z": 1.0, "h_c": 0.01,
     "w_hat_x0": 0.0, "w_hat_y0": 0.0,

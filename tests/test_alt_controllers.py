@@ -1,8 +1,8 @@
 """The three alternative controllers (fmus/models/controller_pid, _nominal, _dob):
 standard conformance, the controller role contract, each outer law against hand
 computations, the shared heading loop against tests/controller_law.py (the
-transcription of the paper controller, MODEL.md section 4), and closed loops with
-the project master on the straight line of paper figs. 5-8 (MODEL.md section 5)."""
+transcription of the paper controller, docs/model.md section 4), and closed loops with
+the project master on the straight line of paper figs. 5-8 (docs/model.md section 5)."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ HEADING_OUTPUTS = ("v_q", "tau_psi", "psi_d", "e_r", "s_x", "s_y")
 OUTPUTS = {"controller_pid": HEADING_OUTPUTS + ("w_hat_x", "w_hat_y"),
            "controller_nominal": HEADING_OUTPUTS,
            "controller_dob": HEADING_OUTPUTS + ("w_hat_x", "w_hat_y")}
-H = 0.01  # communication step of MODEL.md section 5
+H = 0.01  # communication step of docs/model.md section 5
 
 
 @pytest.fixture(params=ALT)
@@ -346,7 +346,7 @@ def test_dob_is_not_wound_up_by_the_speed_limit(built_fmus, fmi_version):
 
 # -- closed loop with the project master: straight line, wind change at 20 s ----------
 
-W0, W1 = (2.5, -2.0), (-3.0, 2.0)  # MODEL.md section 5, before and after t = 20 s
+W0, W1 = (2.5, -2.0), (-3.0, 2.0)  # docs/model.md section 5, before and after t = 20 s
 
 
 def straight_line(built_fmus, model: str, fmi_version: str):

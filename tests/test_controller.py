@@ -1,5 +1,5 @@
 """The controller FMU against its Python transcription tests/controller_law.py
-(MODEL.md section 4), and the transcription against hand computations."""
+(docs/model.md section 4), and the transcription against hand computations."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from controller_law import DEFAULTS, INPUTS, OUTPUTS, ControllerLaw, wrap
 from fmu_driver import FmuDriver
 
 TOL = 1e-12
-H = 0.01  # communication step of MODEL.md section 5
+H = 0.01  # communication step of docs/model.md section 5
 
 
 @pytest.fixture

@@ -125,7 +125,7 @@ def test_reference_columns_and_initial_values():
 
 
 def test_static_wind_is_estimated_exactly():
-    """MODEL.md section 7: adaptation without sliding estimates a static wind
+    """docs/model.md section 7: adaptation without sliding estimates a static wind
     exactly, before and after the drastic change."""
     times = np.array([19.96, 40.0])
     out = simulate_reference({"controller.sliding": False}, 40.0, times)

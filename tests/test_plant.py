@@ -1,4 +1,4 @@
-"""The plant FMU against closed forms, one doStep at a time (MODEL.md section 1)."""
+"""The plant FMU against closed forms, one doStep at a time (docs/model.md section 1)."""
 
 from __future__ import annotations
 

@@ -131,7 +131,7 @@ def test_tracks_the_straight_line_and_estimates_the_static_wind(py_fmu):
     m = compute_metrics(df)
     assert m["final_pos_error"] < 1e-3 and m["rms_pos_error"] < 1.5 and m["max_pos_error_ss"] < 6.0
     last = df.iloc[-1]
-    # adaptation without the sliding term estimates a static wind exactly (MODEL.md section 7)
+    # adaptation without the sliding term estimates a static wind exactly (docs/model.md section 7)
     assert last["controller.w_hat_x"] == pytest.approx(-3.0, abs=1e-3)
     assert last["controller.w_hat_y"] == pytest.approx(2.0, abs=1e-3)
     assert abs(last["plant.psi"] - last["controller.psi_d"]) < 1e-3
@@ -139,7 +139,7 @@ def test_tracks_the_straight_line_and_estimates_the_static_wind(py_fmu):
 
 
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
-    """The template is MODEL.md section 4 with sliding = false, heading_ff = false:
+    """The template is docs/model.md section 4 with sliding = false, heading_ff = false:
     the C controller with those switches flies the same flight, to rounding."""
     for scenario in ({}, {"master.stop_time": 60.0, "reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0}):
         py = run(comparison_system, {"controller.fmu": str(py_fmu), **scenario})

@@ -1,4 +1,4 @@
-"""The reference-trajectory FMU against its closed forms (MODEL.md section 3).
+"""The reference-trajectory FMU against its closed forms (docs/model.md section 3).
 
 Each shape is checked at initialization and after single doStep calls of
 varied sizes against the formulas below, and, independently of any formula,

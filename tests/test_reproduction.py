@@ -60,7 +60,7 @@ def test_claims_table_from_the_campaigns(results):
     w = s[(s.time >= 15) & (s.time < 20)]
     mean_err = np.hypot(w["plant.x"] - w["reference.x_d"], w["plant.y"] - w["reference.y_d"]).mean()
     assert f"mean error {mean_err:.2f} m (15-20 s)" in items[0].measured
-    # what MODEL.md section 7 states must come out: the uncompensated offset is |W_o|/K_p
+    # what docs/model.md section 7 states must come out: the uncompensated offset is |W_o|/K_p
     # and the static wind is estimated exactly by the adaptive law
     assert abs(mean_err - np.hypot(2.5, 2.0)) < 0.05
     assert items[1].verdict == REPRODUCED

@@ -1,5 +1,5 @@
 """The wind FMU against closed forms and the Dryden statistics, one doStep at a
-time (MODEL.md sections 2 and 6; paper eqs. 11-13)."""
+time (docs/model.md sections 2 and 6; paper eqs. 11-13)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 import fmu_driver
 from fmu_driver import FmuDriver
 
-# MODEL.md section 5, straight-line scenario (the FMU's start values)
+# docs/model.md section 5, straight-line scenario (the FMU's start values)
 W0 = (2.5, -2.0)
 W1 = (-3.0, 2.0)
 T_CHANGE = 20.0
@@ -278,7 +278,7 @@ def test_dryden_standard_deviation_and_autocorrelation(path):
     formulas with the theoretical autocorrelation, which accounts for the
     correlation between samples: SE(s/sigma) = 0.5 % (x) and 0.3 % (y), SE(r_1) =
     1e-3 and 1.5e-3. A filter fed unit-variance noise without the sqrt(1 - a^2)
-    scaling (MODEL.md section 6) misses sigma by a factor 2.3."""
+    scaling (docs/model.md section 6) misses sigma by a factor 2.3."""
     n, T, V = 200_000, 0.01, 12.0
     sigma_u, sigma_v, L_u, L_v = 1.5, 2.0, 1.2, 0.6
     tau_u, tau_v = L_u / V, L_v / V

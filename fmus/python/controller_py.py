@@ -7,7 +7,7 @@ the contract is in src/windquad_cosim/master/interfaces.py):
     outputs  v_q [m/s], tau_psi [N.m], psi_d [rad]
     optional w_hat_x, w_hat_y [m/s], s_x, s_y [m], e_r [rad/s]   (this one has w_hat_x, w_hat_y)
 
-The law (MODEL.md section 4, simplified): the paper's adaptive outer loop without
+The law (docs/model.md section 4, simplified): the paper's adaptive outer loop without
 the sliding term, per axis S = zeta - zeta_d,
 
     u = -K_p S - W_hat + zeta_d',   W_hat' = Lambda S,   v_q = |u|,   psi_d = atan2(u_y, u_x)
@@ -95,7 +95,7 @@ class Controller(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.k = 0                  # samples are at t0 + k h_c (integer k: no drift)
-        self.w_hat = [0.0, 0.0]     # W_hat, starts at 0 (MODEL.md section 5)
+        self.w_hat = [0.0, 0.0]     # W_hat, starts at 0 (docs/model.md section 5)
         self.last_raw = None        # atan2 of the last sample, to unwrap psi_d
         self.sample(commit=False)   # initial outputs: what sample 0 will give
 

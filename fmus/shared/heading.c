@@ -1,8 +1,8 @@
-/* The inner loop of MODEL.md section 4 and the sampling of a discrete
+/* The inner loop of docs/model.md section 4 and the sampling of a discrete
  * controller, shared by the controller models (see heading.h).
  *
  * From the outer-loop vector u: v_q = |u| and psi_d = atan2(u_y, u_x)
- * (MODEL.md's correction of the paper's eq. 33), unwrapped and fed through the
+ * (docs/model.md's correction of the paper's eq. 33), unwrapped and fed through the
  * critically damped command filter, then the bounded backstepping torque of
  * paper eqs. 36 and 40 in physical time, tau_psi = I_z (psi_d'' - 2 z / eps^2)
  * with z = eps e2 + tanh(e1), saturated at tau_max (paper assumption A1).
@@ -69,7 +69,7 @@ void heading_check(Instance *inst, const Variables *v, bool *warned) {
     if (!*warned && v->eps < sqrt(2.0 * v->I_z / v->tau_max)) {
         cosim_log(inst, STATUS_WARNING, "logStatusWarning",
                   "eps = %g s < sqrt(2 I_z / tau_max) = %g s: the tanh term of tau_psi can exceed "
-                  "tau_max and saturate (MODEL.md section 4)",
+                  "tau_max and saturate (docs/model.md section 4)",
                   v->eps, sqrt(2.0 * v->I_z / v->tau_max));
         *warned = true;
     }

@@ -31,7 +31,7 @@ double sat(double u, double limit);  /* to [-limit, limit] */
  * tau_psi, psi_d and e_r into v and commits the sample to h. */
 void heading_sample(Variables *v, HeadingState *h, const double u[2]);
 
-/* Logs once (per *warned) when eps is below MODEL.md section 4's bound. */
+/* Logs once (per *warned) when eps is below docs/model.md section 4's bound. */
 void heading_check(struct Instance *inst, const Variables *v, bool *warned);
 
 /* Defined by the model: one sample of its whole law, outputs into v, state advanced;

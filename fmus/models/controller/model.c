@@ -1,4 +1,4 @@
-/* Robust-adaptive controller, MODEL.md section 4, as a discrete law at h_c.
+/* Robust-adaptive controller, docs/model.md section 4, as a discrete law at h_c.
  * tests/controller_law.py transcribes the same law line by line in Python.
  *
  * Samples at t_k = t_start + k*h_c with integer k; in do_step(t, h) take every

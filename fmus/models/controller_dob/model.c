@@ -1,13 +1,13 @@
 /* Disturbance-observer (DOB) controller, as a discrete law at h_c, with the
- * heading loop of MODEL.md section 4. The paper (Escareno et al.) cites a
+ * heading loop of docs/model.md section 4. The paper (Escareno et al.) cites a
  * disturbance-observer approach as its reference [5]; this is a kinematic
  * version of the idea, not that reference's design.
  *
- * Model for the observer: the plant kinematics (MODEL.md section 1, T_v = 0)
+ * Model for the observer: the plant kinematics (docs/model.md section 1, T_v = 0)
  *   zeta' = R(psi) sat(v_q) + W = u_r + d,
  * with u_r the command the plant can realise (u scaled to |u_r| <= v_max) and
  * d = W + (R(psi) sat(v_q) - u_r) the lumped disturbance: the wind plus the
- * effect of the heading mismatch psi != psi_d (MODEL.md section 7).
+ * effect of the heading mismatch psi != psi_d (docs/model.md section 7).
  * Observer, in the form of the nonlinear disturbance observer of W.-H. Chen,
  * D. J. Ballance, P. J. Gawthrop, J. O'Reilly, "A nonlinear disturbance
  * observer for robotic manipulators", IEEE Trans. Ind. Electron. 47(4), 2000

@@ -1,5 +1,5 @@
 /* Nominal controller: the paper's outer loop with no wind compensation, as a
- * discrete law at h_c, with the heading loop of MODEL.md section 4.
+ * discrete law at h_c, with the heading loop of docs/model.md section 4.
  *
  * Escareno et al., eq. 23 with W_hat = 0 and no sliding term (the "nominal"
  * response of their fig. 5): at a sample, with S = (x - x_d, y - y_d),

@@ -1,5 +1,5 @@
 /* PID position controller per axis, as a discrete law at h_c, with the
- * heading loop of MODEL.md section 4.
+ * heading loop of docs/model.md section 4.
  *
  * At a sample k, with S = (x - x_d, y - y_d) and per axis i:
  *   D_i = (T_d_f D_i + (S_i - S_prev_i)) / (T_d_f + h_c)   (D = 0 at the first sample)
@@ -14,7 +14,7 @@
  * K. J. Astrom and B. Wittenmark, Computer-Controlled Systems, 3rd ed. 1997):
  * stable for every T_d_f >= 0, T_d_f = 0 gives the difference quotient. The
  * first sample has no predecessor and takes D = 0 (no derivative kick). The
- * integral is forward Euler, as W_hat in MODEL.md section 4; the anti-windup
+ * integral is forward Euler, as W_hat in docs/model.md section 4; the anti-windup
  * clamps the integral state to [-i_max, i_max] (a simple form of the anti-windup
  * schemes discussed by Astrom and Hagglund).
  *

@@ -1,4 +1,4 @@
-/* Kinematic quadrotor, MODEL.md section 1: the equations and nothing else. */
+/* Kinematic quadrotor, docs/model.md section 1: the equations and nothing else. */
 #include <math.h>
 
 #include "cosim.h"

@@ -1,4 +1,4 @@
-/* Reference trajectory, MODEL.md section 3: zeta_d(t) and its exact first and
+/* Reference trajectory, docs/model.md section 3: zeta_d(t) and its exact first and
  * second derivatives, which the controller uses as feed-forward (u contains
  * zeta_d'). Everything is a closed form in the absolute FMU time t, so
  * outputs never drift and do_step has nothing to advance. */

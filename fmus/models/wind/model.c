@@ -1,4 +1,4 @@
-/* Wind, MODEL.md sections 2 and 6: W = W_o + Delta_W + W_turb + W_gust per axis
+/* Wind, docs/model.md sections 2 and 6: W = W_o + Delta_W + W_turb + W_gust per axis
  * (paper eqs. 11-13 plus a 1-cosine gust and Dryden turbulence, MIL-F-8785C).
  * The deterministic parts are closed forms of t; only the turbulence has state. */
 #include <math.h>
@@ -28,7 +28,7 @@ static double gamma3(double x) {
     return exp(-x) * sum;
 }
 
-/* Exact discretisation over T = h_turb (MODEL.md section 6). Q = P - Phi P Phi^T
+/* Exact discretisation over T = h_turb (docs/model.md section 6). Q = P - Phi P Phi^T
  * is written in closed form (same value) because the difference itself loses
  * all digits when T << tau: Q11 ~ T^3/3 against P11 = tau^3/4. */
 static void discretise(ModelData *m, double tau_u, double tau_v) {

@@ -3,7 +3,7 @@ through pyplot); document.figure_png turns one into an Image block.
 
 The campaign report's: every main metric against a swept parameter, and the
 time series of one run (trajectory, tracking error, wind and its estimate,
-heading, heading rate, v_q and tau_psi; MODEL.md section 5). The reproduction's:
+heading, heading rate, v_q and tau_psi; docs/model.md section 5). The reproduction's:
 the paper's figures 5 to 12, Remark 1 and the robustness maps."""
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ the campaign was run) and timeseries/<run_id>.parquet (the recorded series of a 
 Both files carry the same content, one function per section: the campaign, how to
 reproduce it, the run table, a comparison table per swept FMU, one figure per swept
 parameter (every main metric against it, completed runs only), and for a few selected
-runs the figures the paper shows (MODEL.md section 5), then notes on the input.
+runs the figures the paper shows (docs/model.md section 5), then notes on the input.
 
 The blocks and their rendering are in study/document.py, the figures in
 study/figures.py; the Markdown refers to the PNGs written to results_dir/report_files/."""

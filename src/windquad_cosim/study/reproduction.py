@@ -29,7 +29,7 @@ from .figures import (
 )
 
 CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh", "robustness_wind", "robustness_gust")
-V = 12.0           # m/s, the reference speed of MODEL.md section 5
+V = 12.0           # m/s, the reference speed of docs/model.md section 5
 K_P = 1.0          # 1/s
 EPS = 0.25         # s: the heading-rate bound gamma = 1/eps (see claim 7)
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
@@ -156,7 +156,7 @@ def _sinusoid_claims(r: Results) -> list[Claim]:
                      f"RMS |W_hat - W_o| after 5 s {e_sm:.3f} m/s with sliding mode vs {e_va:.3f} m/s without; "
                      f"final {f_sm:.3f} vs {f_va:.3f} m/s",
                      verdict,
-                     "as MODEL.md section 7 expects: once the sliding term holds S near 0, adaptation "
+                     "as docs/model.md section 7 expects: once the sliding term holds S near 0, adaptation "
                      "(W_hat' = Lambda S) nearly stops, so the estimate converges more slowly"
                      if verdict != REPRODUCED else "lower with sliding mode on both measures"))
     # -- 7: heading rate within its bound (fig. 11)
@@ -281,7 +281,7 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
     items = claims(r)
     blocks = [
         Heading(1, "Reproduction of Escareño et al., robust-adaptive quadrotor control under 2-D wind"),
-        Para(f"{headline(items)}. Values of MODEL.md section 5; every number below is read from the "
+        Para(f"{headline(items)}. Values of docs/model.md section 5; every number below is read from the "
              f"Parquet results in `{results_dir}/<campaign>/` of the campaigns "
              + ", ".join(f"`{c}`" for c in CAMPAIGNS) + "; `make run-campaign` runs them all again."),
         Heading(2, "Claims"),
