@@ -131,7 +131,7 @@ def test_tracks_the_straight_line_and_estimates_the_static_wind(py_fmu):
     m = compute_metrics(df)
     assert m["final_pos_error"] < 1e-3 and m["rms_pos_error"] < 1.5 and m["max_pos_error_ss"] < 6.0
     last = df.iloc[-1]
-    # adaptation without the sliding term estimates a static wind exactly (MODEL.md section 7)
+    # adaptation without the sliding term estimates a static wind exactly (docs/model.md section 7)
     assert last["controller.w_hat_x"] == pytest.approx(-3.0, abs=1e-3)
     assert last["controller.w_hat_y"] == pytest.approx(2.0, abs=1e-3)
     assert abs(last["plant.psi"] - last["controller.psi_d"]) < 1e-3
@@ -170,7 +170,7 @@ def test_gauss_seidel_order_does_not_depend_on_a_swapped_controllers_declaration
 
 
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
-    """The template is MODEL.md section 4 with sliding = false, heading_ff = false:
+    """The template is docs/model.md section 4 with sliding = false, heading_ff = false:
     the C controller with those switches flies the same flight, to rounding."""
     for scenario in ({}, {"master.stop_time": 60.0, "reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0}):
         py = run(comparison_system, {"controller.fmu": str(py_fmu), **scenario})
@@ -215,7 +215,7 @@ def test_reused_instances_give_the_same_run_as_fresh_ones(py_fmu, tmp_path):
     pool.close()
     fresh = execute_run(task(line, "4"), None)
     assert first["status"] == third["status"] == fresh["status"] == "completed"
-    for key in ("rms_pos_error", "max_heading_rate", "final_west_error"):
+    for key in ("rms_pos_error", "max_heading_rate", "final_wind_estimate_error"):
         assert first[key] == third[key] == fresh[key]
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "1" / f"{line.run_id}.parquet"),
                                   pd.read_parquet(tmp_path / "3" / f"{line.run_id}.parquet"))
@@ -273,7 +273,7 @@ def test_runs_in_a_local_campaign(local_campaign, controllers):
     assert len(runs) == 2 * len(controllers) and (runs.status == "completed").all()
     assert set(runs["controller.fmu"]) == {f"build/fmus/fmi2/{c}.fmu" for c in controllers}  # path and sha256
     py = runs[runs["controller.fmu"] == "build/fmus/fmi2/controller_py.fmu"]
-    assert len(py) == 2 and (py.rms_pos_error < 3.0).all() and py.rms_west_error.notna().all()
+    assert len(py) == 2 and (py.rms_pos_error < 3.0).all() and py.rms_wind_estimate_error.notna().all()
     assert py["controller.fmu_sha256"].nunique() == 1
 
 

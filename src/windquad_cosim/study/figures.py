@@ -3,7 +3,7 @@ through pyplot); document.figure_png turns one into an Image block.
 
 The campaign report's: every main metric against a swept parameter, and the
 time series of one run (trajectory, tracking error, wind and its estimate,
-heading, heading rate, v_q and tau_psi; MODEL.md section 5). The reproduction's:
+heading, heading rate, v_q and tau_psi; docs/model.md section 5). The reproduction's:
 the paper's figures 5 to 12, Remark 1 and the robustness maps."""
 
 from __future__ import annotations
@@ -279,7 +279,7 @@ def robustness_figure(rw: pd.DataFrame, speed: float) -> Figure:
     for j, direction in enumerate(("crosswind", "headwind")):
         part = done[(done.dir == direction) | (done.frac == 0)]
         for i, metric, label in ((0, "rms_pos_error_ss", "RMS position error after 5 s [m]"),
-                                 (1, "rms_west_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
+                                 (1, "rms_wind_estimate_static_error", "RMS |W_hat - W_o| after 5 s [m/s]")):
             grid = part.pivot_table(index="controller.K_s_x", columns="frac", values=metric)
             im = ax[i, j].imshow(grid.to_numpy(), aspect="auto", origin="lower", cmap="viridis",
                                  extent=(-0.05, grid.columns.max() + 0.05, -0.5, len(grid.index) - 0.5))
