@@ -42,6 +42,8 @@ class Mock:
         self.status = OK
         self.step_call = CCall(None, (), f"{name}.doStep")
         self.stop = ctypes.c_bool(False)
+        self.version = "3.0"
+        self.last_successful_time = float("nan")  # none reported: the step's end
 
     def check(self, status: int, call: str) -> int:
         if status > DISCARD:

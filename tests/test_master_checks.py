@@ -60,8 +60,8 @@ def test_unknown_variable_suggests_the_right_one(make_system, no_instances):
     problems = refused(make_system(GOOD, ["clock.y -> integ.uu"], master=master()))
     assert any("component 'integ' (integrator.fmu) has no variable 'uu' (did you mean 'u'?)" in p
                for p in problems), problems
-    # integ.u is then not connected: said too, in the same error
-    assert any(p.startswith("input integ.u is neither connected nor given a value") for p in problems)
+    # integ.u is then not connected: it keeps its start value, which is no problem
+    assert not any(p.startswith("input integ.u") for p in problems), problems
 
 
 def test_unknown_parameter_suggests_the_right_one(make_system, no_instances):
@@ -77,10 +77,10 @@ def test_output_to_output(make_system, no_instances):
     assert text == "connection integ.x -> integ2.x: the target integ2.x is an output, not an input (output-to-output)"
 
 
-def test_unconnected_input_without_value(make_system, no_instances):
-    text = one_problem(make_system(GOOD, [], master=master()))
-    assert text.startswith("input integ.u is neither connected nor given a value")
-    assert "[components.integ.parameters]" in text
+def test_unconnected_input_keeps_its_start_value(make_system):
+    from windquad_cosim.master.checks import check_system
+    problems, _ = check_system(load_system(make_system(GOOD, [], master=master())))
+    assert problems == []
 
 
 def test_input_driven_twice(make_system, no_instances):
@@ -125,7 +125,8 @@ def test_model_exchange_only_fmu(make_system, tiny_fmus, fmi_version, tmp_path, 
     assert md.modelExchange is not None and md.coSimulation is None
     comps = {"clock": {"model": "clock"}, "integ": {"fmu": me}}
     text = one_problem(make_system(comps, ["clock.y -> integ.u"], fmi_version, master=master()))
-    assert text == f"component 'integ': {me} is a model-exchange-only FMU; windquad needs co-simulation FMUs"
+    assert text == "component 'integ': integrator_me.fmu offers model exchange only; windquad needs a " \
+                   "co-simulation FMU"
 
 
 def test_unit_mismatch(make_system, no_instances):

@@ -133,8 +133,8 @@ def test_an_fmu_asking_to_terminate_ends_the_run(tmp_path, fmi_version):
                     'mode = 3\nfault_time = 0.5\n[master]\nstep = 0.25\nstop_time = 2.0\n')
     with Simulation(load_system(path)) as sim:
         sim.run()
-        if fmi_version == "3.0":  # terminateSimulation
-            assert sim.exit_reason is ExitReason.TERMINATED and "at t=0.75 s" in sim.exit_message
-        else:  # FMI 2.0 signals it by discard (fmi2GetBooleanStatus(fmi2Terminated) tells why)
-            assert sim.exit_reason is ExitReason.DISCARDED and "at t=0.5 s" in sim.exit_message
-        assert sim.time == 0.75 if fmi_version == "3.0" else sim.time == 0.5
+        # FMI 3.0 says terminateSimulation; FMI 2.0 signals it by discard, and
+        # fmi2GetBooleanStatus(fmi2Terminated) says why: the same end in both
+        assert sim.exit_reason is ExitReason.TERMINATED and "at t=0.75 s" in sim.exit_message
+        assert ("fmi3DoStep terminateSimulation" if fmi_version == "3.0" else "fmi2Terminated") in sim.exit_message
+        assert sim.time == 0.75

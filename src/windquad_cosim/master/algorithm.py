@@ -90,6 +90,7 @@ class StepEnd(NamedTuple):
     reason: ExitReason
     message: str
     completed: bool  # whether the step counts as taken
+    time: float | None = None  # the FMU's own time at the end (lastSuccessfulTime), when it says
 
 
 class Algorithm(Protocol):
@@ -128,8 +129,12 @@ class _FixedStep:
         """(sets inputs?, plan item) in the order a step makes them."""
         raise NotImplementedError
 
-    def setup(self, plan: list[PlanItem], bus: np.ndarray, start_time: float) -> None:
+    def setup(self, plan: list[PlanItem], bus: np.ndarray, start_time: float,
+              extra_state: Callable[[], Any] | None = None) -> None:
+        """extra_state: the exchanged values that are not on the bus (other
+        types, arrays), compared with the bus to see the initialisation converge."""
         self.plan, self.bus = list(plan), bus
+        self._extra_state = extra_state or (lambda: None)
         self._prev = np.zeros(bus.size)
         # each component's last two output times, for linear extrapolation
         self._t_last = np.full(len(self.plan), start_time)
@@ -145,21 +150,30 @@ class _FixedStep:
         unpacks about half again slower), and the hot loop unpacks one per call."""
         return [(is_set, tuple(item)) for is_set, item in self._operations(due)]
 
-    def initialize(self, start_time: float) -> None:
+    def initialize(self, start_time: float) -> bool:
         """Outputs may depend on inputs already in initialisation mode: pass
-        values along the graph until nothing changes (a chain of n needs n)."""
+        values along the graph until nothing changes (a chain of n needs n).
+        Returns whether it converged (an algebraic loop may not)."""
         for _ in range(len(self.plan) + 1):
-            before = self.bus.copy()
+            before, extra = self.bus.copy(), self._extra_state()
             for item in self.plan:
                 if item.inputs is not None:
                     self._set_inputs(item, start_time, hold=True)
-                item.slot.outputs.read()
-            if np.array_equal(before, self.bus):
-                break
+                self._read_outputs(item)
+            if np.array_equal(before, self.bus, equal_nan=True) and extra == self._extra_state():
+                return True
+        return False
+
+    @staticmethod
+    def _read_outputs(item: PlanItem) -> None:
+        if item.get_outputs is not None:
+            status = item.get_outputs(*item.get_args)
+            if status:
+                item.component.check(status, item.slot.outputs.get_call.name)
 
     def start(self) -> None:
         for item in self.plan:
-            item.slot.outputs.read()
+            self._read_outputs(item)
         self._prev[:] = self.bus
 
     def _extrapolate(self, slot: Slot, values: np.ndarray, t: float, span: float) -> None:
@@ -200,8 +214,7 @@ class _FixedStep:
             comp.time = t_arg.value = t
             status = step_fn(*step_args)
             if status and comp.check(status, comp.step_call.name) == DISCARD:
-                return StepEnd(ExitReason.DISCARDED, f"{comp.name}: doStep returned discard at t={t:.6g} s"
-                               + "".join(f"; {m}" for m in comp.messages[-3:]), False)
+                return self._discarded(item, t)
             if linear:  # extrapolation needs the last two outputs and their times
                 self._prev[slot.start:slot.stop] = self.bus[slot.start:slot.stop]
                 self._t_prev[slot.index] = self._t_last[slot.index]
@@ -211,9 +224,34 @@ class _FixedStep:
                 if status:
                     comp.check(status, slot.outputs.get_call.name)
             if stop_flag is not None and stop_flag.value:
-                return StepEnd(ExitReason.TERMINATED, f"{comp.name} asked to terminate the simulation "
-                               f"(fmi3DoStep terminateSimulation) at t={t + span:.6g} s", True)
+                return self._terminated(comp, t, span, comp.last_successful_time, "fmi3DoStep terminateSimulation")
         return None
+
+    @staticmethod
+    def _terminated(comp: Component, t: float, span: float, when: float | None, how: str) -> StepEnd:
+        """The FMU ended the run; the step counts as taken when the FMU reached its end."""
+        end = t + span
+        if when is None or not np.isfinite(when):
+            when = end
+        completed = abs(when - end) <= 1e-9 * max(1.0, abs(end))
+        return StepEnd(ExitReason.TERMINATED, f"{comp.name} asked to terminate the simulation at t={when:.6g} s "
+                       f"({how})", completed, end if completed else when)
+
+    def _discarded(self, item: tuple, t: float) -> StepEnd:
+        """doStep returned discard. An FMI 2.0 FMU that says it is terminated
+        (fmi2Terminated) ended the run: its outputs at its lastSuccessfulTime are
+        read and recorded. Otherwise the step failed."""
+        comp, span, get_fn, get_args = item[1], item[2], item[10], item[11]
+        if comp.version == "2.0":
+            terminated, when = comp.terminated_status()
+            if terminated:
+                if get_fn is not None:
+                    status = get_fn(*get_args)
+                    if status:
+                        comp.check(status, item[0].outputs.get_call.name)
+                return self._terminated(comp, t, span, when, "fmi2DoStep returned discard; fmi2Terminated")
+        return StepEnd(ExitReason.DISCARDED, f"{comp.name}: doStep returned discard at t={t:.6g} s"
+                       + "".join(f"; {m}" for m in comp.messages[-3:]), False)
 
 
 class Jacobi(_FixedStep):

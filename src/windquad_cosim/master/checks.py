@@ -7,10 +7,85 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
+from dataclasses import dataclass, field
 
 from ..errors import SystemDescriptionError
-from .component import REAL_TYPES, UnpackedFmu, unpack
+from . import fmitypes
+from .component import UnpackedFmu, element_count, is_array, refusal_of, unpack
+from .ordering import algebraic_loops
 from .system import ALGORITHMS, EXTRAPOLATIONS, SystemSpec
+
+_ELEMENT = re.compile(r"^(.*)\[(\d+)\]$")
+
+
+def split_element(variable: str) -> tuple[str, int | None]:
+    """'u[2]' -> ('u', 2): one element of an array (flat, row-major index); 'u' -> ('u', None)."""
+    m = _ELEMENT.match(variable)
+    return (m[1], int(m[2])) if m else (variable, None)
+
+
+def version_of(var) -> str:
+    """The FMI version a variable's type name belongs to (2.0 says Real and Integer)."""
+    return "2.0" if var.type in ("Real", "Integer") else "3.0"
+
+
+def _type_of(var, version: str | None = None):
+    try:
+        return fmitypes.fmi_type(var, version or version_of(var))
+    except KeyError:
+        return None
+
+
+def _items(var) -> dict[int, str] | None:
+    declared = getattr(var, "declaredType", None)
+    if var.type != "Enumeration" or declared is None or not getattr(declared, "items", None):
+        return None
+    return {int(i.value): i.name for i in declared.items}
+
+
+def unit_finding(a: str, unit_a: str | None, b: str, unit_b: str | None) -> tuple[str, str] | None:
+    """The one unit check of check-interface and simulate: the same unit (or
+    neither) agrees; a missing unit is unspecified in FMI, so it is a warning
+    ("warning", text); two different units are an error ("error", text)."""
+    if (unit_a or None) == (unit_b or None):
+        return None
+    if not unit_a or not unit_b:
+        missing, other, unit = (a, b, unit_b) if not unit_a else (b, a, unit_a)
+        return ("warning", f"{missing} has no unit, {other} is in '{unit}': not checked (FMI: a missing "
+                           "unit is unspecified)")
+    return ("error", f"unit '{unit_a}' of {a} does not match '{unit_b}' of {b}")
+
+
+SET_MODES = ("instantiated", "initialization", "step")
+
+
+def set_rule_problem(where: str, var, mode: str) -> str | None:
+    """Whether FMI allows setting the variable in this mode (FMI 2.0 section
+    4.2.4 / FMI 3.0 section 4.2 state tables): before initialisation mode
+    parameters and inputs with a start value; in initialisation mode those
+    with initial exact or approx and inputs; in step mode inputs and tunable
+    parameters only. Never outputs, locals, calculated parameters or constants."""
+    c, v = var.causality, var.variability
+    if v == "constant":
+        return f"{where}: '{var.name}' is a constant; FMI allows no set of a constant"
+    if c not in ("parameter", "structuralParameter", "input"):
+        return (f"{where}: '{var.name}' is a{'n' if c[0] in 'aeiou' else ''} {c}; FMI allows setting only "
+                "parameters and inputs")
+    if mode == "instantiated" or c == "input":
+        return None
+    if mode == "initialization":
+        if getattr(var, "initial", None) in (None, "exact", "approx"):
+            return None
+        return f"{where}: '{var.name}' has initial = {var.initial}; FMI allows it to be set before " \
+               "initialisation only"
+    if c == "structuralParameter":
+        return (f"{where}: '{var.name}' is a structural parameter; FMI changes it only in (re)configuration "
+                "mode, before initialisation here")
+    if v != "tunable":
+        return (f"{where}: '{var.name}' is a {v} parameter; FMI allows it to be set only before "
+                "initialisation mode ends (in step mode only tunable parameters and inputs may change)")
+    return None
 
 
 def _suggest(name: str, choices) -> str:
@@ -27,46 +102,90 @@ def grid_steps(span: float, step: float) -> int | None:
     return n if n >= 1 and math.isclose(n * step, span, rel_tol=1e-9, abs_tol=1e-12) else None
 
 
-def type_problem(where: str, var, value) -> str | None:
-    """Whether value has the variable's type (Real, Integer, Boolean)."""
-    t = var.type
-    if t in REAL_TYPES:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f"{where} = {value!r}: expected a number ({var.type})"
-    elif t in ("Integer", "Int32"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            return f"{where} = {value!r}: expected an integer ({var.type})"
-    elif t == "Boolean":
-        if not isinstance(value, bool):
-            return f"{where} = {value!r}: expected true or false (Boolean)"
-    else:
-        return f"{where}: type {t} is not supported"
-    return None
+def type_problem(where: str, var, value, version: str | None = None,
+                 structural: dict[str, int] | None = None) -> str | None:
+    """Whether value has the variable's type and lies within its type's range:
+    one value for a scalar, a list of exactly its element count for an array."""
+    t = _type_of(var, version)
+    if t is None:
+        return f"{where}: type {var.type} is not supported"
+    items = _items(var)
+    if is_array(var):
+        n = element_count(var, structural)
+        if not isinstance(value, list):
+            return f"{where} = {value!r}: '{var.name}' is an array of {n} {t.name} values; give a list"
+        if len(value) != n:
+            return f"{where}: {len(value)} values for '{var.name}', an array of {n} {t.name} values"
+        for i, x in enumerate(value):
+            problem = fmitypes.value_problem(f"{where}[{i}]", t, x, items)
+            if problem:
+                return problem
+        return None
+    if isinstance(value, list):
+        return f"{where} = {value!r}: '{var.name}' is a scalar {t.name}; give one value, not a list"
+    return fmitypes.value_problem(where, t, value, items)
 
 
-def value_problem(where: str, var, value) -> str | None:
-    """type_problem, then a finite value within the variable's min and max."""
-    problem = type_problem(where, var, value)
+def _bound(t, text):
+    if text is None:
+        return None
+    try:
+        return int(text) if t.kind in ("int", "enum") else float(text)
+    except (TypeError, ValueError):
+        return float(text)
+
+
+def value_problem(where: str, var, value, version: str | None = None,
+                  structural: dict[str, int] | None = None) -> str | None:
+    """type_problem (kind and type range), then the variable's own min and max."""
+    problem = type_problem(where, var, value, version, structural)
     if problem:
         return problem
-    if var.type in REAL_TYPES and not math.isfinite(value):
-        return f"{where} = {value!r}: expected a finite number"
-    lo, hi = var.min, var.max
-    if lo is not None and float(value) < float(lo):
-        return f"{where} = {value!r} is below its minimum {lo}"
-    if hi is not None and float(value) > float(hi):
-        return f"{where} = {value!r} is above its maximum {hi}"
+    t = _type_of(var, version)
+    if t.kind not in ("float", "int", "enum"):
+        return None
+    if t.kind == "float":
+        for i, x in enumerate(value if isinstance(value, list) else [value]):
+            if not math.isfinite(x):
+                at = f"{where}[{i}]" if isinstance(value, list) else where
+                return f"{at} = {x!r}: expected a finite number"
+    lo, hi = _bound(t, var.min), _bound(t, var.max)
+    for i, x in enumerate(value if isinstance(value, list) else [value]):
+        at = f"{where}[{i}]" if isinstance(value, list) else where
+        if lo is not None and x < lo:
+            return f"{at} = {x!r} is below its minimum {var.min} ({t.name} range [{t.lo}, {t.hi}])"
+        if hi is not None and x > hi:
+            return f"{at} = {x!r} is above its maximum {var.max} ({t.name} range [{t.lo}, {t.hi}])"
     return None
+
+
+@dataclass
+class CheckReport:
+    """The interface check's findings: problems stop the run, warnings do not."""
+
+    problems: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    fmus: dict[str, UnpackedFmu] = field(default_factory=dict)
+
+
+def check_report(spec: SystemSpec) -> CheckReport:
+    """Every problem and warning of a system, before anything is instantiated."""
+    report = CheckReport()
+    problems = report.problems
+    fmus = report.fmus = _unpacked(spec, problems)
+    driven = _check_connections(spec, fmus, problems, report.warnings)
+    _check_values(spec, fmus, driven, problems)
+    _check_record(spec, fmus, problems)
+    problems.extend(_master_problems(spec))
+    if not problems:
+        report.warnings.extend(algebraic_loops(spec, fmus))
+    return report
 
 
 def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
     """Return (problems, unpacked FMUs by component); problems is empty when the system can run."""
-    problems: list[str] = []
-    fmus = _unpacked(spec, problems)
-    driven = _check_connections(spec, fmus, problems)
-    _check_values(spec, fmus, driven, problems)
-    _check_record(spec, fmus, problems)
-    return problems + _master_problems(spec), fmus
+    report = check_report(spec)
+    return report.problems, report.fmus
 
 
 def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
@@ -78,9 +197,16 @@ def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
         except SystemDescriptionError as exc:
             problems.extend(f"component '{name}': {p}" for p in exc.problems)
             continue
-        if fmu.md.coSimulation is None:
-            problems.append(f"component '{name}': {comp.fmu} is a model-exchange-only FMU; "
-                            "windquad needs co-simulation FMUs")
+        refusal = refusal_of(fmu)
+        if refusal:
+            problems.append(f"component '{name}': {refusal}")
+            continue
+        unsupported = [f"{v.name} ({v.type})" for v in fmu.md.modelVariables
+                       if v.causality != "independent" and v.type != "Clock"
+                       and not fmitypes.is_supported(v, fmu.md.fmiVersion)]
+        if unsupported:
+            problems.append(f"component '{name}': variables of types windquad does not know: "
+                            + ", ".join(unsupported))
             continue
         if not fmu.binary().is_file():
             problems.append(f"component '{name}': {comp.fmu.name} has no binary for this platform "
@@ -97,7 +223,8 @@ def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
 
 
 def _lookup(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint, role: str, problems: list[str]):
-    """The endpoint's variable, or None (a problem, unless its component is already one)."""
+    """The endpoint's variable, or None (a problem, unless its component is
+    already one). 'u[2]' names element 2 of the array u."""
     if endpoint.component not in spec.components:
         problems.append(f"{role} {endpoint}: no component '{endpoint.component}'"
                         + _suggest(endpoint.component, spec.components))
@@ -105,48 +232,96 @@ def _lookup(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint, role: str,
     fmu = fmus.get(endpoint.component)
     if fmu is None:
         return None  # already reported
-    var = fmu.variables.get(endpoint.variable)
+    name, index = split_element(endpoint.variable)
+    var = fmu.variables.get(name)
     if var is None:
         problems.append(f"{role} {endpoint}: component '{endpoint.component}' ({fmu.path.name}) has no "
-                        f"variable '{endpoint.variable}'" + _suggest(endpoint.variable, fmu.variables))
+                        f"variable '{name}'" + _suggest(name, fmu.variables))
+        return None
+    if index is not None:
+        if not is_array(var):
+            problems.append(f"{role} {endpoint}: '{name}' is a scalar; it has no element [{index}]")
+            return None
+        n = element_count(var, _structural(spec, endpoint.component, fmu))
+        if index >= n:
+            problems.append(f"{role} {endpoint}: '{name}' has {n} elements (0 to {n - 1})")
+            return None
     return var
 
 
-def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str]) -> dict:
-    """Check every connection; return the driven inputs, (component, variable) -> source."""
+def _structural(spec: SystemSpec, component: str, fmu: UnpackedFmu) -> dict[str, int]:
+    """The structural parameters a system gives a component (they size its arrays)."""
+    given = spec.components[component].parameters
+    return {k: v for k, v in given.items() if k in fmu.variables and isinstance(v, int)
+            and fmu.variables[k].causality == "structuralParameter"}
+
+
+def endpoint_size(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint) -> int:
+    """How many values an endpoint carries: 1 for a scalar or one element, the array's count otherwise."""
+    name, index = split_element(endpoint.variable)
+    fmu = fmus[endpoint.component]
+    var = fmu.variables[name]
+    return 1 if index is not None or not is_array(var) else \
+        element_count(var, _structural(spec, endpoint.component, fmu))
+
+
+def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str],
+                       warnings: list[str] | None = None) -> dict:
+    """Check every connection; return the driven inputs, (component, variable) -> source,
+    an array input driven element by element as (component, 'u[i]') for each element."""
     driven: dict[tuple[str, str], str] = {}
     for conn in spec.connections:
-        key = (conn.target.component, conn.target.variable)
-        if key in driven:
-            problems.append(f"input {conn.target} is driven twice: by {driven[key]} and by {conn.source}")
-        else:
-            driven[key] = str(conn.source)
         src = _lookup(spec, fmus, conn.source, "connection", problems)
         dst = _lookup(spec, fmus, conn.target, "connection", problems)
         if src is None or dst is None:
+            key = (conn.target.component, conn.target.variable)
+            if key in driven:
+                problems.append(f"input {conn.target} is driven twice: by {driven[key]} and by {conn.source}")
+            driven.setdefault(key, str(conn.source))
             continue
+        name, index = split_element(conn.target.variable)
+        n_dst = endpoint_size(spec, fmus, conn.target)
+        keys = [(conn.target.component, name)] if not is_array(dst) else (
+            [(conn.target.component, f"{name}[{index}]")] if index is not None else
+            [(conn.target.component, f"{name}[{i}]") for i in range(n_dst)])
+        twice = [k for k in keys if k in driven]
+        if twice:
+            problems.append(f"input {conn.target} is driven twice: by {driven[twice[0]]} and by {conn.source}")
+        for k in keys:
+            driven.setdefault(k, str(conn.source))
         if src.causality != "output":
             problems.append(f"connection {conn}: the source {conn.source} is an {src.causality}, not an output")
         if dst.causality != "input":
             problems.append(f"connection {conn}: the target {conn.target} is an {dst.causality}, not an input"
                             + (" (output-to-output)" if dst.causality == "output" else ""))
-        if src.type not in REAL_TYPES or dst.type not in REAL_TYPES:
-            if src.type != dst.type:
-                problems.append(f"connection {conn}: type {src.type} does not match {dst.type}")
-            else:
-                problems.append(f"connection {conn}: only Real (Float64) connections are supported, not {src.type}")
-        if src.unit and dst.unit and src.unit != dst.unit:
-            problems.append(f"connection {conn}: unit '{src.unit}' of {conn.source} does not match "
-                            f"'{dst.unit}' of {conn.target}")
+        st = _type_of(src, fmus[conn.source.component].md.fmiVersion)
+        dt = _type_of(dst, fmus[conn.target.component].md.fmiVersion)
+        if st is not None and dt is not None:
+            problem = fmitypes.connection_problem(st, dt)
+            if problem:
+                problems.append(f"connection {conn}: type {src.type} does not match {dst.type}: {problem}")
+        n_src = endpoint_size(spec, fmus, conn.source)
+        if n_src != n_dst:
+            problems.append(f"connection {conn}: {conn.source} has {n_src} values, {conn.target} {n_dst} "
+                            "(connect arrays of one size, or one element to one element: 'y[0] -> u[1]')")
+        finding = unit_finding(str(conn.source), src.unit, str(conn.target), dst.unit)
+        if finding and finding[0] == "error":
+            problems.append(f"connection {conn}: {finding[1]}")
+        elif finding and warnings is not None:
+            warnings.append(f"connection {conn}: {finding[1]}")
     return driven
 
 
 def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
-    """Every value given names a parameter or undriven input and fits it; every input gets a value."""
+    """Every value given names a parameter or undriven input FMI lets the master
+    set before initialisation, and fits it. An input neither connected nor given
+    a value keeps its start value; one without a start value is an error."""
     for name, comp in spec.components.items():
         fmu = fmus.get(name)
         if fmu is None:
             continue
+        version = fmu.md.fmiVersion
+        structural = _structural(spec, name, fmu)
         for pname, value in comp.parameters.items():
             var = fmu.variables.get(pname)
             where = f"component '{name}' parameter {pname}"
@@ -155,28 +330,38 @@ def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, 
                                 + _suggest(pname, [v for v, x in fmu.variables.items()
                                                    if x.causality in ("parameter", "input")]))
                 continue
-            if var.causality not in ("parameter", "input"):
-                problems.append(f"{where}: '{pname}' is an {var.causality}; only parameters and inputs take values")
+            rule = set_rule_problem(where, var, "instantiated")
+            if rule:
+                problems.append(rule)
                 continue
-            if (name, pname) in driven:
-                problems.append(f"{where}: '{pname}' is an input driven by {driven[(name, pname)]}; "
+            if (name, pname) in driven or any((name, f"{pname}[{i}]") in driven
+                                              for i in range(element_count(var, structural))):
+                src = driven.get((name, pname)) or next(v for (c, k), v in driven.items()
+                                                        if c == name and split_element(k)[0] == pname)
+                problems.append(f"{where}: '{pname}' is an input driven by {src}; "
                                 "it cannot also be given a value")
                 continue
-            problem = value_problem(f"{name}.{pname}", var, value)
+            problem = value_problem(f"{name}.{pname}", var, value, version, structural)
             if problem:
                 problems.append(problem)
         for var in fmu.md.modelVariables:
-            if var.causality == "input" and (name, var.name) not in driven and var.name not in comp.parameters:
-                problems.append(f"input {name}.{var.name} is neither connected nor given a value "
-                                f"(connect it, or set it under [components.{name}.parameters])")
+            if var.causality != "input" or var.start is not None or var.name in comp.parameters:
+                continue
+            if (name, var.name) in driven or (is_array(var) and all(
+                    (name, f"{var.name}[{i}]") in driven for i in range(element_count(var, structural)))):
+                continue
+            problems.append(f"input {name}.{var.name} has no start value: connect it, or set it under "
+                            f"[components.{name}.parameters]")
 
 
 def _check_record(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str]) -> None:
     for endpoint in spec.record:
         fmu = fmus.get(endpoint.component)
-        if endpoint.optional and fmu is not None and endpoint.variable not in fmu.variables:
+        if endpoint.optional and fmu is not None and split_element(endpoint.variable)[0] not in fmu.variables:
             continue  # "comp.var?": recorded when the FMU has it (alternative controllers)
-        _lookup(spec, fmus, endpoint, "recorded variable", problems)
+        var = _lookup(spec, fmus, endpoint, "recorded variable", problems)
+        if var is not None and var.type == "Clock":
+            problems.append(f"recorded variable {endpoint}: a Clock has no value to record")
 
 
 def _master_problems(spec: SystemSpec) -> list[str]:

@@ -30,6 +30,7 @@ import atexit
 import ctypes
 import hashlib
 import itertools
+import math
 import shutil
 import sys
 import threading
@@ -55,10 +56,11 @@ from fmpy.model_description import ModelDescription
 from ..errors import FmuError, SystemDescriptionError, WindquadError
 from ..scratch import make_scratch
 from .archive import check_archive, check_fmi_version
+from .fmitypes import FLOAT64_NAMES, FmiType, carrier, fmi_type, from_toml, parse_start
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 OK, WARNING, DISCARD = 0, 1, 2
-REAL_TYPES = ("Real", "Float64")
+REAL_TYPES = FLOAT64_NAMES
 
 _libc = ctypes.CDLL(None)
 _libc.calloc.restype = ctypes.c_void_p
@@ -250,6 +252,130 @@ class RealPort:
                 self.component.check(status, self.set_call.name)
 
 
+def refusal_of(fmu: UnpackedFmu) -> str | None:
+    """Why the master cannot run this FMU, by name, or None."""
+    md = fmu.md
+    if md.coSimulation is None:
+        if getattr(md, "scheduledExecution", None) is not None:
+            return (f"{fmu.path.name} offers FMI 3.0 scheduled execution only (model partitions activated "
+                    "by clocks), which windquad does not implement; it needs a co-simulation FMU")
+        return f"{fmu.path.name} offers model exchange only; windquad needs a co-simulation FMU"
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        return (f"{fmu.path.name} declares Clock variables ({', '.join(clocks)}): clocked co-simulation "
+                "(the master activating synchronous clocks in event mode) is not supported")
+    return None
+
+
+def element_count(var, structural: dict[str, int] | None = None) -> int:
+    """How many values an (FMI 3.0 array) variable has: the product of its
+    Dimensions, a dimension given by a structural parameter taking that
+    parameter's value (`structural`, by name) or its start value."""
+    count = 1
+    for d in getattr(var, "dimensions", None) or ():
+        if d.start is not None:
+            size = int(d.start)
+        else:
+            ref = d.variable
+            size = int((structural or {}).get(ref.name, ref.start if ref.start is not None else 0))
+        count *= size
+    return count
+
+
+def is_array(var) -> bool:
+    return bool(getattr(var, "dimensions", None))
+
+
+class TypedPort:
+    """Variables of one FMI type read or written in one FMI call, arrays whole
+    (FMI 3.0 nValues = their element count). `values` holds every element in
+    order: a numpy view of the C array for numbers and Booleans, a list of str
+    or bytes for String and Binary."""
+
+    def __init__(self, component: "Component", ftype: FmiType, vrs: list[int], sizes: list[int]):
+        self.component, self.type, self.sizes = component, ftype, list(sizes)
+        self.n = sum(sizes)
+        v = component.version
+        name = carrier(ftype, v)
+        self.get_name, self.set_name = f"fmi{v[0]}Get{name}", f"fmi{v[0]}Set{name}"
+        dll = component.slave.dll
+        self._get, self._set = _bare(getattr(dll, self.get_name)), _bare(getattr(dll, self.set_name))
+        if v == "2.0":
+            ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_int32,
+                     "String": ctypes.c_char_p}[name]
+        else:
+            ctype = ctypes.c_int64 if ftype.kind == "enum" else ftype.ctype
+        self._ctype = ctype
+        self._vrs = (ctypes.c_uint32 * max(len(vrs), 1))(*vrs)
+        self._c = (ctype * max(self.n, 1))()
+        nvr, nval = ctypes.c_size_t(len(vrs)), ctypes.c_size_t(self.n)
+        self._sizes = (ctypes.c_size_t * max(self.n, 1))()
+        if v == "2.0":
+            self.args: tuple = (component._c_handle, self._vrs, nvr, self._c)
+        elif ftype.kind == "binary":
+            self.args = (component._c_handle, self._vrs, nvr, self._sizes, self._c, nval)
+        else:
+            self.args = (component._c_handle, self._vrs, nvr, self._c, nval)
+        self._keep: list = []  # the C strings and byte buffers a set passes, alive until the next set
+        if ftype.dtype is not None and not (v == "2.0" and ftype.kind == "bool"):
+            self.values = np.ctypeslib.as_array(self._c)[: self.n]
+            self._numeric = True
+        else:
+            self.values = [b"" if ftype.kind == "binary" else ("" if ftype.kind == "string" else False)] * self.n
+            self._numeric = False
+
+    def read(self) -> None:
+        if not self.n:
+            return
+        status = self._get(*self.args)
+        if status:
+            self.component.check(status, self.get_name)
+        if self._numeric:
+            return
+        kind = self.type.kind
+        if kind == "bool":
+            self.values[:] = [bool(x) for x in self._c[: self.n]]
+        elif kind == "string":
+            self.values[:] = [(p or b"").decode("utf-8", "replace") for p in self._c[: self.n]]
+        else:
+            self.values[:] = [ctypes.string_at(p, self._sizes[i]) if p else b""
+                              for i, p in enumerate(self._c[: self.n])]
+
+    def write(self) -> None:
+        if not self.n:
+            return
+        if not self._numeric:
+            kind = self.type.kind
+            if kind == "bool":
+                self._c[: self.n] = [1 if x else 0 for x in self.values]
+            elif kind == "string":
+                self._keep = [str(x).encode("utf-8") for x in self.values]
+                self._c[: self.n] = self._keep
+            else:
+                self._keep = [ctypes.create_string_buffer(bytes(x), max(len(x), 1)) for x in self.values]
+                for i, (buf, x) in enumerate(zip(self._keep, self.values)):
+                    self._c[i] = ctypes.cast(buf, ctypes.c_void_p).value
+                    self._sizes[i] = len(x)
+        status = self._set(*self.args)
+        if status:
+            self.component.check(status, self.set_name)
+
+    def python_values(self) -> list:
+        """The elements as Python values (float, int, bool, str, bytes)."""
+        if not self._numeric:
+            return list(self.values)
+        return self.values.tolist()
+
+    def assign(self, values: list) -> None:
+        """Put Python values into the buffer (a TOML value already checked against the type)."""
+        values = [from_toml(self.type, x) if self.type.kind == "binary" and isinstance(x, str) else x
+                  for x in values]
+        if self._numeric:
+            self.values[:] = values
+        else:
+            self.values[:] = values
+
+
 class Component:
     """One instantiated FMU (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -262,9 +388,14 @@ class Component:
         self.initialized = False
         self.failed = False
         self.resets = 0  # > 0: an instance reused from an earlier run
-        if fmu.md.coSimulation is None:
-            raise SystemDescriptionError([f"component '{name}': {fmu.path} is not a co-simulation FMU "
-                                          "(it offers model exchange only)"])
+        refusal = refusal_of(fmu)
+        if refusal:
+            raise SystemDescriptionError([f"component '{name}': {refusal}"])
+        # FMI 3.0 event mode: used when the FMU offers it, so that the master
+        # handles the events the FMU signals after a step (eventHandlingNeeded)
+        self.event_mode = self.version != "2.0" and bool(fmu.md.coSimulation.hasEventMode)
+        self.structural: dict[str, int] = {}  # structural parameters set (array sizes)
+        self._access: dict[str, TypedPort] = {}
         _forget_foreign_python_module(fmu)
         cls = FMU2Slave if self.version == "2.0" else FMU3Slave
         self.slave = self._call("load the shared library", lambda: cls(
@@ -288,7 +419,8 @@ class Component:
                 self._log(status, category, message)
             self._log_cb = log3
             self._call("fmi3InstantiateCoSimulation",
-                       lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=log3))
+                       lambda: self.slave.instantiate(loggingOn=logging_on, logMessage=log3,
+                                                      eventModeUsed=self.event_mode))
             self._c_get, self._c_set, self._c_step = dll.fmi3GetFloat64, dll.fmi3SetFloat64, dll.fmi3DoStep
             # doStep's outputs: eventHandlingNeeded, terminateSimulation, earlyReturn
             self._flags = [ctypes.c_bool() for _ in range(3)]
@@ -353,34 +485,102 @@ class Component:
     def port(self, names: list[str], buffer: np.ndarray | None = None) -> RealPort:
         return RealPort(self, [self.variables[n].valueReference for n in names], buffer)
 
+    def size(self, name: str) -> int:
+        """The number of values of a variable (1 for a scalar)."""
+        return element_count(self.variables[name], self.structural)
+
+    def typed_port(self, names: list[str]) -> TypedPort:
+        """One port over variables of one FMI type (arrays whole)."""
+        vs = [self.variables[n] for n in names]
+        ftype = fmi_type(vs[0], self.version)
+        return TypedPort(self, ftype, [v.valueReference for v in vs], [self.size(n) for n in names])
+
+    def _port_of(self, name: str) -> TypedPort:
+        port = self._access.get(name)
+        if port is None or port.n != self.size(name):
+            port = self._access[name] = self.typed_port([name])
+        return port
+
     def set(self, values: dict[str, Any]) -> None:
-        """Set variables by name, typed by their declaration."""
-        s = self.slave
+        """Set variables by name, each with its own type's FMI call; an array
+        takes a list of all its elements. A FMI 3.0 structural parameter is set
+        in configuration mode, first (it sizes the arrays)."""
+        structural = {n: v for n, v in values.items() if self.variables[n].causality == "structuralParameter"}
+        if structural and not self.initialized:
+            self._call("fmi3EnterConfigurationMode", self.slave.enterConfigurationMode)
+            for name, value in structural.items():
+                self._set_one(name, value)
+                self.structural[name] = int(value)
+            self._call("fmi3ExitConfigurationMode", self.slave.exitConfigurationMode)
         for name, value in values.items():
-            v = self.variables[name]
-            vr = [v.valueReference]
-            if v.type in REAL_TYPES:
-                fn = s.setReal if self.version == "2.0" else s.setFloat64
-                self._call(f"set {name}={value!r}", lambda fn=fn, vr=vr, value=value: fn(vr, [float(value)]))
-            elif v.type in ("Integer", "Int32"):
-                fn = s.setInteger if self.version == "2.0" else s.setInt32
-                self._call(f"set {name}={value!r}", lambda fn=fn, vr=vr, value=value: fn(vr, [int(value)]))
-            elif v.type == "Boolean":
-                self._call(f"set {name}={value!r}", lambda vr=vr, value=value: s.setBoolean(vr, [bool(value)]))
-            else:
-                raise SystemDescriptionError([f"component '{self.name}': variable '{name}' has type {v.type}, "
-                                              "which windquad does not set"])
+            if name not in structural:
+                self._set_one(name, value)
+
+    def _set_one(self, name: str, value: Any) -> None:
+        port = self._port_of(name)
+        port.assign(list(value) if isinstance(value, (list, tuple)) else [value])
+        try:
+            port.write()
+        except FmuError as exc:
+            raise FmuError(self.name, f"set {name}={value!r}", self.time, exc.status, exc.messages) from None
 
     def get(self, name: str) -> Any:
+        """A variable's value from the FMU, with its own type's FMI call: a
+        Python scalar, or a list for an array."""
+        port = self._port_of(name)
+        port.read()
+        values = port.python_values()
+        return values if is_array(self.variables[name]) else values[0]
+
+    def start_values(self, name: str) -> list:
+        """The modelDescription start value(s) of a variable, one per element."""
         v = self.variables[name]
-        s, vr = self.slave, [v.valueReference]
-        if v.type in REAL_TYPES:
-            fn = s.getReal if self.version == "2.0" else s.getFloat64
-        elif v.type in ("Integer", "Int32"):
-            fn = s.getInteger if self.version == "2.0" else s.getInt32
-        else:
-            fn = s.getBoolean
-        return self._call(f"get {name}", lambda: fn(vr))[0]
+        return parse_start(fmi_type(v, self.version), v.start, self.size(name))
+
+    # -- events and termination ----------------------------------------------
+    def update_discrete_states(self) -> bool:
+        """FMI 3.0 event mode: fmi3UpdateDiscreteStates until the FMU needs no
+        more; returns whether it asks to terminate."""
+        flags = [ctypes.c_bool() for _ in range(5)]
+        next_time = ctypes.c_double()
+        fn = self.slave.dll.fmi3UpdateDiscreteStates
+        for _ in range(1000):
+            status = fn(self._c_handle, *(ctypes.byref(f) for f in flags), ctypes.byref(next_time))
+            if status:
+                self.check(status, "fmi3UpdateDiscreteStates")
+            if flags[1].value:
+                return True
+            if not flags[0].value:
+                return False
+        raise FmuError(self.name, "fmi3UpdateDiscreteStates", self.time, "error",
+                       self.messages + ["discreteStatesNeedUpdate is still true after 1000 iterations"])
+
+    def handle_event(self) -> bool:
+        """The FMU signalled eventHandlingNeeded after a step: event mode, its
+        discrete states updated, back to step mode. Returns terminateSimulation."""
+        self._call("fmi3EnterEventMode", self.slave.enterEventMode)
+        stop = self.update_discrete_states()
+        if not stop:
+            self._call("fmi3EnterStepMode", self.slave.enterStepMode)
+        return stop
+
+    def terminated_status(self) -> tuple[bool, float | None]:
+        """After an FMI 2.0 doStep returned discard: whether the FMU says it is
+        terminated (fmi2GetBooleanStatus(fmi2Terminated)) and its
+        fmi2LastSuccessfulTime. (False, None) when it answers neither."""
+        flag, when = ctypes.c_int(0), ctypes.c_double(math.nan)
+        dll = self.slave.dll
+        try:
+            terminated = dll.fmi2GetBooleanStatus(self._c_handle, 3, ctypes.byref(flag)) == OK and bool(flag.value)
+            has_time = dll.fmi2GetRealStatus(self._c_handle, 2, ctypes.byref(when)) == OK
+        except Exception:  # a library without the status functions
+            return False, None
+        return terminated, (when.value if has_time else None)
+
+    @property
+    def last_successful_time(self) -> float:
+        """FMI 3.0: the lastSuccessfulTime the latest doStep reported."""
+        return self._last_time.value
 
     # -- life cycle -----------------------------------------------------------
     def enter_initialization(self, start_time: float, stop_time: float | None = None) -> None:
@@ -393,13 +593,22 @@ class Component:
             self._call("fmi3EnterInitializationMode",
                        lambda: self.slave.enterInitializationMode(startTime=start_time, stopTime=stop_time))
 
-    def exit_initialization(self) -> None:
+    def exit_initialization(self) -> bool:
+        """Leave initialisation mode (FMI 3.0 with event mode: through event
+        mode into step mode). Returns whether the FMU asks to terminate."""
         self._call(f"fmi{self.version[0]}ExitInitializationMode", self.slave.exitInitializationMode)
         self.initialized = True
+        if self.event_mode:
+            if self.update_discrete_states():
+                return True
+            self._call("fmi3EnterStepMode", self.slave.enterStepMode)
+        return False
 
     def reset(self) -> None:
         """Back to the instantiated state with start values: reuse without reloading."""
         self._call(f"fmi{self.version[0]}Reset", self.slave.reset)
+        self.structural.clear()
+        self._access.clear()
         self.resets += 1
         self.messages.clear()
         self.initialized = self.failed = False

@@ -28,10 +28,13 @@ import pyarrow as pa
 
 from ..errors import ExitReason, FmuError, SystemDescriptionError
 from .algorithm import Algorithm, PlanItem, Slot, algorithm_for
-from .checks import checked, grid_steps
-from .component import Component, InstancePool, UnpackedFmu
+from .checks import check_report, checked, grid_steps, set_rule_problem, split_element, type_problem
+from .component import DISCARD, Component, InstancePool, UnpackedFmu, is_array
+from .exchange import Link, PortMap, merged, snapshot, wrap_get, wrap_set
+from .fmitypes import FLOAT64_NAMES
 from .observers import Observer, Recorder
 from .system import SystemSpec
+from .typed_record import TypedRecorder
 
 
 class Manipulator:
@@ -62,7 +65,11 @@ class Simulation:
                  manipulators: list[Manipulator] | None = None, record: bool = True,
                  pool: InstancePool | None = None):
         self.spec = spec
-        self.fmus: dict[str, UnpackedFmu] = checked(spec)
+        report = check_report(spec)
+        if report.problems:
+            raise SystemDescriptionError(report.problems, spec.source)
+        self.fmus: dict[str, UnpackedFmu] = report.fmus
+        self.warnings: list[str] = report.warnings  # unit-less connections, algebraic loops
         self.pool = pool  # reuse instances across runs (reset) instead of loading each time
         self.timings: dict[str, float] = {}  # setup_s (load or reset, values), init_s
         # capped at the largest double: NaN and inf diverge even with divergence_limit = inf
@@ -81,13 +88,22 @@ class Simulation:
         self.observers: list[Observer] = list(observers or [])
         self.manipulators: list[Manipulator] = list(manipulators or [])
         self.recorder: Recorder | None = None
-        self.recorded = [e for e in spec.record if e.variable in self.fmus[e.component].variables]
+        self.recorded = [e for e in spec.record
+                         if split_element(e.variable)[0] in self.fmus[e.component].variables]
+        self.typed_recorder: TypedRecorder | None = None
+        self._final_time: float | None = None  # the FMU's own time when it ended the run within a step
         if record and spec.record:
             # every recorded name is a column, NaN where an optional one is absent: the runs of a
-            # campaign that swaps FMUs share one schema, so their dataset loses no column
+            # campaign that swaps FMUs share one schema, so their dataset loses no column.
+            # Float64 scalars go to the Recorder; other types and arrays to the TypedRecorder
             every = grid_steps(spec.output_interval, self.h)
-            self.recorder = Recorder([str(e) for e in spec.record], every, self.total_steps // every + 1)
+            typed = [e for e in self.recorded if not self._fast(e.component, e.variable)]
+            self.recorder = Recorder([str(e) for e in spec.record if e not in typed], every,
+                                     self.total_steps // every + 1)
             self.observers.append(self.recorder)
+            if typed:
+                self.typed_recorder = TypedRecorder(typed, every)
+                self.observers.append(self.typed_recorder)
         variability = {(c, v.name): v.variability for c, f in self.fmus.items() for v in f.md.modelVariables}
         self.order = self.algorithm.order(spec, variability)
         self._variability = variability
@@ -95,23 +111,38 @@ class Simulation:
         self._slots: list[Slot] = []
         self._plan: list[PlanItem] = []
         self._bus_index: dict[str, int] = {}
+        self._out_ports: dict[str, PortMap] = {}
+        self._in_ports: dict[str, PortMap] = {}
+        self._links: dict[str, list[Link]] = {}
         self.bus = np.zeros(0)
         self._started = False
 
     # -- set-up -----------------------------------------------------------------
     @property
     def time(self) -> float:
+        """The communication point reached; after an FMU ended the run within a
+        step, the FMU's own time (its lastSuccessfulTime)."""
+        if self._final_time is not None:
+            return self._final_time
         return self.start_time + self.step_index * self.h
+
+    def _fast(self, comp: str, variable: str) -> bool:
+        """Whether comp.variable is a Float64 scalar: a value of the bus (the hot path)."""
+        var = self.fmus[comp].variables.get(variable)
+        return var is not None and var.type in FLOAT64_NAMES and not is_array(var)
 
     def _instantiate(self) -> None:
         spec = self.spec
+        fast = [c for c in spec.connections if self._fast(c.source.component, c.source.variable)
+                and self._fast(c.target.component, c.target.variable)]
+        typed = [c for c in spec.connections if c not in fast]
         exported: dict[str, list[str]] = {n: [] for n in self.order}
-        for c in spec.connections:
+        for c in fast:
             if c.source.variable not in exported[c.source.component]:
                 exported[c.source.component].append(c.source.variable)
         for e in self.recorded:
-            var = self.fmus[e.component].variables[e.variable]
-            if var.causality == "output" and var.type in ("Real", "Float64") \
+            var = self.fmus[e.component].variables.get(e.variable)
+            if var is not None and var.causality == "output" and self._fast(e.component, e.variable) \
                     and e.variable not in exported[e.component]:
                 exported[e.component].append(e.variable)
         size = sum(len(v) for v in exported.values())
@@ -120,6 +151,9 @@ class Simulation:
         for name in self.order:
             comp = self.pool.take(name, self.fmus[name]) if self.pool else Component(name, self.fmus[name])
             self.components[name] = comp
+            values = spec.components[name].parameters
+            if values:  # first: structural parameters size the arrays the ports are made for
+                comp.set(values)
             slot = Slot(comp, spec.components[name].step_multiple)
             names = exported[name]
             slot.start, slot.stop = offset, offset + len(names)
@@ -129,21 +163,39 @@ class Simulation:
             offset += len(names)
             slot.index = len(self._slots)
             self._slots.append(slot)
+        # every other exchanged value: typed ports and links between them (exchange.py)
+        out_names: dict[str, list[str]] = {n: [] for n in self.order}
+        in_names: dict[str, list[str]] = {n: [] for n in self.order}
+        for c in typed:
+            for ends, names in ((c.source, out_names), (c.target, in_names)):
+                base = split_element(ends.variable)[0]
+                if base not in names[ends.component]:
+                    names[ends.component].append(base)
+        self._out_ports = {n: PortMap.build(self.components[n], v) for n, v in out_names.items()}
+        self._in_ports = {n: PortMap.build(self.components[n], v) for n, v in in_names.items()}
+        for n, pm in self._in_ports.items():
+            for var, (port, off, count) in pm.where.items():  # unconnected elements keep their start values
+                port.values[off:off + count] = self.components[n].start_values(var)
+        links: dict[str, list[Link]] = {n: [] for n in self.order}
+        for c in typed:
+            sv, si = split_element(c.source.variable)
+            dv, di = split_element(c.target.variable)
+            src_port, src_idx = self._out_ports[c.source.component].elements(sv, si)
+            dst_port, dst_idx = self._in_ports[c.target.component].elements(dv, di)
+            links[c.target.component].append(Link(src_port, src_idx, dst_port, dst_idx))
+        self._links = {n: merged(v) for n, v in links.items()}
         slot_of = {s.component.name: i for i, s in enumerate(self._slots)}
         for slot in self._slots:
             name = slot.component.name
-            feeds = [c for c in spec.connections if c.target.component == name]
+            feeds = [c for c in fast if c.target.component == name]
             slot.inputs = slot.component.port([c.target.variable for c in feeds])
             slot.src = np.array([self._bus_index[str(c.source)] for c in feeds], dtype=np.intp)
             slot.src_slot = np.array([slot_of[c.source.component] for c in feeds], dtype=np.intp)
             slot.hold = np.array([self._variability[(c.source.component, c.source.variable)] != "continuous"
                                   for c in feeds], dtype=bool)
-        for name, comp in self.components.items():
-            values = spec.components[name].parameters
-            if values:
-                comp.set(values)
         self._build_plan()
-        self.algorithm.setup(self._plan, self.bus, self.start_time)
+        self.algorithm.setup(self._plan, self.bus, self.start_time,
+                             lambda: snapshot([p for pm in self._out_ports.values() for p in pm.ports]))
 
     def initialize(self) -> None:
         """Instantiate every FMU, apply values, run initialisation mode with the
@@ -160,19 +212,27 @@ class Simulation:
             for comp in self.components.values():
                 comp.enter_initialization(self.start_time, stop)
             try:
-                self.algorithm.initialize(self.start_time)  # initial outputs along the graph
+                converged = self.algorithm.initialize(self.start_time)  # initial outputs along the graph
             except FmuError as exc:
                 with np.errstate(over="ignore"):
                     self._refused(exc, self.start_time)
                 return
-            for comp in self.components.values():
-                comp.exit_initialization()
+            loops = [w for w in self.warnings if w.startswith("algebraic loop")]
+            if not converged and loops:
+                raise SystemDescriptionError(["the initialisation exchange did not converge (the initial "
+                                              "outputs still change after every component was passed its "
+                                              "inputs once more than there are components): " + w
+                                              for w in loops], self.spec.source)
+            stop_now = [c.name for c in self.components.values() if c.exit_initialization()]
             self.algorithm.start()
             with np.errstate(over="ignore"):  # huge values overflow the check's dot product
                 if not self.check_divergence():
                     return
             for obs in self.observers:
                 obs.initialized(self)
+            if stop_now:
+                self._end(ExitReason.TERMINATED, f"{stop_now[0]} asked to terminate the simulation when "
+                          f"leaving initialisation (fmi3UpdateDiscreteStates) at t={self.start_time:.6g} s")
             self.timings["init_s"] = _time.perf_counter() - t1
         except BaseException:
             self.close()
@@ -185,12 +245,21 @@ class Simulation:
         self._plan = []
         for slot in self._slots:
             comp, ins, outs = slot.component, slot.inputs, slot.outputs
+            name = comp.name
             comp.step_size.value = slot.multiple * self.h  # a component's step never changes
+            set_fn, get_fn = ins.set_call.function, outs.get_call.function if outs.n else None
+            in_ports, out_ports = self._in_ports[name].ports, self._out_ports[name].ports
+            if in_ports:  # values other than Float64 scalars: wrapped calls (exchange.py)
+                set_fn = wrap_set(set_fn, ins.n, self._links[name], in_ports)
+            if out_ports:
+                get_fn = wrap_get(get_fn, out_ports)
+            step_fn = comp.step_call.function
+            if comp.event_mode:
+                step_fn = _with_events(comp, step_fn)
             self._plan.append(PlanItem(
-                slot, comp, slot.multiple * self.h, ins.values if ins.n else None, slot.src,
-                ins.set_call.function, ins.set_call.args, comp.step_call.function, comp.step_call.args,
-                comp.step_time, outs.get_call.function if outs.n else None, outs.get_call.args,
-                comp.terminate_requested))
+                slot, comp, slot.multiple * self.h, ins.values if ins.n or in_ports else None, slot.src,
+                set_fn, ins.set_call.args, step_fn, comp.step_call.args,
+                comp.step_time, get_fn, outs.get_call.args, comp.terminate_requested))
 
     @property
     def plan(self) -> tuple[PlanItem, ...]:
@@ -204,7 +273,8 @@ class Simulation:
             self.initialize()
         if self.exit_reason is not None:
             return False
-        n, t = self.step_index, self.time
+        n = self.step_index
+        t = self.start_time + n * self.h
         for man in self.manipulators:
             man.before_step(self)
         try:
@@ -216,6 +286,8 @@ class Simulation:
             if end.completed:
                 self.step_index = n + 1
             self._end(end.reason, end.message)
+            if end.reason is ExitReason.TERMINATED:
+                self._record_final(end)
             return False
         self.step_index = n + 1
         if not self.check_divergence():
@@ -226,6 +298,21 @@ class Simulation:
             self._end(ExitReason.COMPLETED, "")
             return False
         return True
+
+    def _record_final(self, end) -> None:
+        """An FMU ended the run: its final state is recorded, at the step's end
+        when it completed the step, else at the FMU's own lastSuccessfulTime."""
+        if not end.completed and end.time is not None:
+            self._final_time = end.time
+        with np.errstate(over="ignore"):
+            if not self.check_divergence():
+                return
+        on_row = end.completed and (self.recorder is None or self.step_index % self.recorder.every == 0)
+        for obs in self.observers:
+            if end.completed:
+                obs.stepped(self)  # a recorder keeps the row when it is on the output interval
+            if not on_row:
+                obs.finished(self)  # else the final state is a row of its own
 
     def _refused(self, exc: FmuError, at: float) -> None:
         """An FMU call failed. Values are passed on before the divergence check
@@ -273,11 +360,15 @@ class Simulation:
         return self.components[comp], var
 
     def get(self, name: str) -> Any:
-        """Current value of comp.var (exchanged outputs come from the master's copy)."""
+        """Current value of comp.var (exchanged outputs come from the master's
+        copy); an array is a list, 'comp.u[2]' one element of it."""
         if name in self._bus_index:
             return float(self.bus[self._bus_index[name]])
-        comp, var = self._split(name)
-        return comp.get(var)
+        comp_name, _, var = name.partition(".")
+        base, index = split_element(var)
+        comp, base = self._split(f"{comp_name}.{base}")
+        value = comp.get(base)
+        return value[index] if index is not None else value
 
     def set(self, name: str, value: Any) -> None:
         """Before initialize(): any parameter or input value. After: an
@@ -296,15 +387,32 @@ class Simulation:
                 values.update(before)  # refused: the spec stays as it was
                 raise
             return
-        if any(str(c.target) == name for c in self.spec.connections):
-            raise SystemDescriptionError([f"{name} is driven by a connection; it cannot be set directly"])
         comp, var = self._split(name)
-        from .checks import type_problem  # a wrong type is the caller's; a bad value the FMU refuses itself
-        problem = type_problem(name, comp.variables[var], value)
+        v = comp.variables[var]
+        rule = set_rule_problem(name, v, "step")
+        if rule:
+            raise SystemDescriptionError([rule])
+        if any(str(c.target) == name or split_element(c.target.variable)[0] == var and c.target.component == comp.name
+               for c in self.spec.connections):
+            raise SystemDescriptionError([f"{name} is driven by a connection; it cannot be set directly"])
+        # a wrong type or a value outside the type's range is the caller's; a bad value the FMU refuses itself
+        problem = type_problem(name, v, value, comp.version, comp.structural)
         if problem:
             raise SystemDescriptionError([problem])
         comp.time = self.time
         comp.set({var: value})
+
+    def value_reader(self, component: str, variable: str) -> Callable[[], list]:
+        """A function returning every element of comp.variable as Python values:
+        from the master's copy when it is exchanged, else from the FMU."""
+        pm = self._out_ports.get(component)
+        if pm is not None and variable in pm.where:
+            port, offset, n = pm.where[variable]
+            if isinstance(port.values, np.ndarray):
+                return lambda: port.values[offset:offset + n].tolist()
+            return lambda: list(port.values[offset:offset + n])
+        comp = self.components[component]
+        return lambda: (lambda v: v if isinstance(v, list) else [v])(comp.get(variable))
 
     def reader(self, names: list[str]) -> Callable[[np.ndarray], None]:
         """A function that copies the current values of names into an array."""
@@ -369,7 +477,23 @@ class Simulation:
                 "extrapolation": self.spec.master.extrapolation}
         if self.recorder is None:
             return pa.table({"time": pa.array([], pa.float64())}, metadata=meta)
-        return self.recorder.table(meta)
+        table = self.recorder.table(meta)
+        if self.typed_recorder is None:
+            return table
+        for column, array in self.typed_recorder.columns():
+            table = table.append_column(column, array)
+        first = [c for c in table.column_names if c not in self._record_columns()]
+        return table.select(first + [c for c in self._record_columns() if c in table.column_names])
+
+    def _record_columns(self) -> list[str]:
+        """The recorded columns in record.variables order (an array: one column per element)."""
+        out = []
+        for e in self.spec.record:
+            if self.typed_recorder is not None and e in self.typed_recorder.endpoints:
+                out += self.typed_recorder.names_of(e)
+            else:
+                out.append(str(e))
+        return out
 
     def close(self) -> None:
         """Terminate and free every FMU (or, with a pool, reset it for the next
@@ -394,6 +518,19 @@ class Simulation:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _with_events(comp: Component, step_fn):
+    """fmi3DoStep of an FMU in event mode: an event it signals
+    (eventHandlingNeeded) is handled before its outputs are read."""
+    flags = comp._flags
+
+    def step_and_events(*args) -> int:
+        status = step_fn(*args)
+        if status <= DISCARD and flags[0].value and not flags[1].value and comp.handle_event():
+            flags[1].value = True  # terminateSimulation from the event update
+        return status
+    return step_and_events
 
 
 def simulate(spec: SystemSpec) -> tuple[pa.Table, ExitReason, str, float]:

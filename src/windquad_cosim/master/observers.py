@@ -27,6 +27,9 @@ class Observer:
 
     def stepped(self, sim: SimulationView) -> None: ...
 
+    def finished(self, sim: SimulationView) -> None:
+        """Called when an FMU ended the run off the output interval (its final state)."""
+
 
 class Recorder(Observer):
     """Records `names` every `every` base steps (and at the start)."""
@@ -52,6 +55,10 @@ class Recorder(Observer):
 
     def stepped(self, sim: SimulationView) -> None:
         if sim.step_index % self.every == 0:
+            self._append(sim)
+
+    def finished(self, sim: SimulationView) -> None:
+        if self._read is not None:
             self._append(sim)
 
     def _append(self, sim: SimulationView) -> None:

@@ -54,3 +54,94 @@ def gauss_seidel_order(spec: SystemSpec, variability: dict[tuple[str, str], str]
     sampled = [n for n in names if outputs[n] and all(v == "discrete" for v in outputs[n])]
     rest = [n for n in names if n not in sampled]
     return _topological(sampled, preds) + _topological(rest, preds)
+
+
+def feedthrough(md) -> dict[str, list[str]]:
+    """output -> the inputs it depends on directly (ModelStructure Outputs).
+    With no dependency information an output depends on every input, as FMI says."""
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    out: dict[str, list[str]] = {}
+    listed = set()
+    for unknown in getattr(md, "outputs", None) or ():
+        name = unknown.variable.name
+        listed.add(name)
+        deps = unknown.dependencies
+        out[name] = list(inputs) if deps is None else [d.name for d in deps if d.causality == "input"]
+    for v in md.modelVariables:
+        if v.causality == "output" and v.name not in listed:
+            out[v.name] = list(inputs)
+    return out
+
+
+def algebraic_loops(spec: SystemSpec, fmus: dict) -> list[str]:
+    """Every algebraic loop of the connection graph: a cycle of connections
+    closed through direct feedthrough (an output depending on an input at the
+    same instant). One text per loop, naming its components and variables.
+
+    In this master every input holds a value exchanged earlier, so a loop never
+    makes a step ill-posed: it is a warning. What it costs: Gauss-Seidel cannot
+    order the loop's components so each sees its sources' new outputs (one of
+    them gets the previous step's value), and the initialisation exchange is
+    an iteration that must converge (it fails, naming the loop, if it does not)."""
+    edges: dict[str, set[str]] = {}
+    for c in spec.connections:
+        src = f"{c.source.component}.{c.source.variable.split('[')[0]}"
+        dst = f"{c.target.component}.{c.target.variable.split('[')[0]}"
+        edges.setdefault(src, set()).add(dst)
+    for name, fmu in fmus.items():
+        for output, inputs in feedthrough(fmu.md).items():
+            for i in inputs:
+                edges.setdefault(f"{name}.{i}", set()).add(f"{name}.{output}")
+    loops = []
+    for scc in _strongly_connected(edges):
+        if len(scc) == 1 and scc[0] not in edges.get(scc[0], ()):
+            continue
+        comps = sorted({n.split(".")[0] for n in scc})
+        loops.append(f"algebraic loop through direct feedthrough: components {', '.join(comps)}; variables "
+                     f"{', '.join(sorted(scc))} (a value in the loop is the previous exchange's; the "
+                     "initial values must converge)")
+    return loops
+
+
+def _strongly_connected(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Tarjan's strongly connected components, iteratively, in a stable order."""
+    nodes = sorted(set(edges) | {d for ds in edges.values() for d in ds})
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    on_stack: set[str] = set()
+    stack: list[str] = []
+    out: list[list[str]] = []
+    counter = 0
+    for root in nodes:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(edges.get(root, ()))))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, it = work[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    scc = []
+                    while True:
+                        m = stack.pop()
+                        on_stack.discard(m)
+                        scc.append(m)
+                        if m == node:
+                            break
+                    out.append(sorted(scc))
+            elif nxt not in index:
+                index[nxt] = low[nxt] = counter
+                counter += 1
+                stack.append(nxt)
+                on_stack.add(nxt)
+                work.append((nxt, iter(sorted(edges.get(nxt, ())))))
+            elif nxt in on_stack:
+                low[node] = min(low[node], index[nxt])
+    return out
