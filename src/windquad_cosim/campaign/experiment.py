@@ -78,8 +78,8 @@ class Experiment:
 def _nested(key: str, value: Any) -> dict:
     """'controller.K_s_x' -> {'components': {'controller': {'parameters': {'K_s_x': v}}}}"""
     comp, _, var = key.partition(".")
-    if comp == "master":
-        return {"master": {var: value}}
+    if comp in ("master", "record"):
+        return {comp: {var: value}}
     if var == "fmu":
         return {"components": {comp: {"fmu": str(value)}}}
     if var in ("step_multiple", "fmi_version"):
@@ -98,6 +98,10 @@ def _check_key(key: str, data: dict, where: str, problems: list[str]) -> None:
     comp, dot, var = key.partition(".")
     if not dot or not var:
         problems.append(f"{where}: '{key}' is not of the form component.parameter")
+        return
+    if comp == "record":
+        if var != "interval":
+            problems.append(f"{where}: '{key}': of [record] only record.interval can be set")
         return
     if comp == "master":
         if var not in vars(MasterSettings()):

@@ -19,9 +19,11 @@ def check_interface_cmd(fmu: Path, role: str) -> None:
     FMU is an FMI 2.0 or 3.0 co-simulation FMU; it is compared with the variables,
     causalities and units the standard wiring (experiments/systems/windquad.toml)
     needs of the --role component. Exits 1 if there is any incompatibility."""
-    from ..master.interfaces import check_interface
+    from ..master.interfaces import interface_findings
 
-    problems = check_interface(fmu, role)
+    problems, warnings = interface_findings(fmu, role)
+    for w in warnings:
+        click.echo(f"warning: {w}")
     if not problems:
         click.echo(f"{fmu}: compatible with the {role} role")
         return

@@ -13,8 +13,8 @@ from .exitcodes import ExitCode
 from .format import number
 from .options import parse_sets
 
-SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as TOML: 1.5, true, \"x\"), "
-            "or swap an FMU with COMP.fmu=PATH or COMP.fmu=@fmus/MODEL; repeatable.")
+SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as TOML: 1.5, true, \"x\", [1, 2]), "
+            "record.interval=0.1, or swap an FMU with COMP.fmu=PATH or COMP.fmu=@fmus/MODEL; repeatable.")
 
 
 @click.command()
@@ -48,6 +48,10 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
                        ("master.extrapolation", extrapolation)):
         if value is not None:
             overrides[key] = value
+    if step is not None and "record.interval" not in overrides:
+        interval = _interval_for(experiment, step)
+        if interval is not None:
+            overrides["record.interval"] = interval
     spec = _design_point(experiment, overrides, point)
     t0 = time.perf_counter()
     table, reason, message = _run(spec)
@@ -66,6 +70,25 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         click.echo(f"  series: {out} ({table.num_rows} rows x {table.num_columns} columns)")
     if not reason.ok:
         raise click.exceptions.Exit(ExitCode.FAILED)
+
+
+def _interval_for(experiment: Path, step: float) -> float | None:
+    """--step changes the base step: the experiment's record.interval, when the
+    new step no longer divides it, becomes the step itself (said on stderr)."""
+    from ..campaign.experiment import EXPERIMENT
+    from ..master.checks import grid_steps
+    from ..master.system import read_toml
+
+    try:
+        data = read_toml(experiment, EXPERIMENT)
+    except Exception:  # the experiment's own problems are reported when it is loaded
+        return None
+    interval = data.get("record", {}).get("interval", data.get("master", {}).get("step", step))
+    if not isinstance(interval, (int, float)) or isinstance(interval, bool) or grid_steps(interval, step) is not None:
+        return None
+    click.echo(f"note: record.interval {interval:g} s is not a whole multiple of --step {step:g} s: recording "
+               f"every step ({step:g} s) instead (choose another with --set record.interval=...)", err=True)
+    return step
 
 
 def _design_point(experiment: Path, overrides: dict[str, Any], point: int | None):
@@ -95,6 +118,8 @@ def _run(spec):
     from ..master.execution import Simulation
 
     with Simulation(spec) as sim:
+        for w in sim.warnings:
+            click.echo(f"warning: {w}", err=True)
         bar = None
         if (sim.total_steps or 0) >= 200_000:
             from tqdm import tqdm

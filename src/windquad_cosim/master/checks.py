@@ -392,7 +392,9 @@ def _master_problems(spec: SystemSpec) -> list[str]:
                                 f"the {steps} base steps of the run")
     every = grid_steps(spec.output_interval, m.step)
     if every is None:
-        problems.append(f"record.interval {spec.output_interval} s is not a whole multiple of master.step {m.step} s")
+        problems.append(f"record.interval {spec.output_interval} s is not a whole multiple of master.step {m.step} s "
+                        f"(change record.interval to a multiple of the step, e.g. {m.step}, or master.step to "
+                        f"a divisor of {spec.output_interval})")
     elif steps is not None and steps % every:
         problems.append(f"record.interval {spec.output_interval} s does not divide the simulated time "
                         f"{m.stop_time - m.start_time} s: the final state would not be recorded")

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from ..errors import SystemDescriptionError
 from ..paths import project_root
-from .component import REAL_TYPES, unpack
+from .checks import unit_finding
+from .component import REAL_TYPES, refusal_of, unpack
 from .system import parse_system, read_toml
 
 ROLES = ("controller", "plant", "wind", "reference")
@@ -60,13 +61,23 @@ def contract(role: str, wiring: Path | None = None) -> list[Requirement]:
 
 def check_interface(fmu_path: Path | str, role: str = "controller", wiring: Path | None = None) -> list[str]:
     """Every incompatibility of the FMU with the role's contract (empty: compatible)."""
+    return interface_findings(fmu_path, role, wiring)[0]
+
+
+def interface_findings(fmu_path: Path | str, role: str = "controller",
+                       wiring: Path | None = None) -> tuple[list[str], list[str]]:
+    """(problems, warnings) of the FMU against the role's contract. Units are
+    judged by the one check `simulate` uses too (checks.unit_finding): a
+    different unit is a problem, a missing one a warning."""
     try:
         fmu = unpack(fmu_path)
     except SystemDescriptionError as exc:
-        return exc.problems
-    problems = []
-    if fmu.md.coSimulation is None:
-        problems.append(f"{fmu.path.name}: not a co-simulation FMU (model exchange only)")
+        return exc.problems, []
+    problems: list[str] = []
+    warnings: list[str] = []
+    refusal = refusal_of(fmu)
+    if refusal:
+        problems.append(refusal)
     have = fmu.variables
     for req in contract(role, wiring):
         v = have.get(req.name)
@@ -82,6 +93,9 @@ def check_interface(fmu_path: Path | str, role: str = "controller", wiring: Path
             problems.append(f"'{req.name}' is an {v.causality}; the {role} contract needs an {req.causality}")
         if v.type not in REAL_TYPES:
             problems.append(f"'{req.name}' is {v.type}; the {role} contract needs Real (Float64)")
-        if req.unit and v.unit != req.unit:
+        finding = unit_finding(f"'{req.name}'", v.unit, f"the {role} contract", req.unit)
+        if finding and finding[0] == "error":
             problems.append(f"'{req.name}' has unit {v.unit!r}; the {role} contract needs {req.unit!r}")
-    return problems
+        elif finding:
+            warnings.append(finding[1])
+    return problems, warnings
