@@ -50,7 +50,7 @@ def gauss_seidel_order(spec: SystemSpec, variability: dict[tuple[str, str], str]
     for c in spec.connections:
         if c.source.component != c.target.component:
             preds[c.target.component].add(c.source.component)
-        outputs[c.source.component].append(variability[(c.source.component, c.source.variable)])
+        outputs[c.source.component].append(variability[(c.source.component, c.source.variable.split("[")[0])])
     sampled = [n for n in names if outputs[n] and all(v == "discrete" for v in outputs[n])]
     rest = [n for n in names if n not in sampled]
     return _topological(sampled, preds) + _topological(rest, preds)
