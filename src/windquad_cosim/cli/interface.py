@@ -28,13 +28,15 @@ def check_interface_cmd(ctx: click.Context, fmu: Path, role: str) -> None:
     FMUs, connections, parameter values and master settings), and each component
     named after a role is compared with that role. Exits 1 if there is any
     incompatibility."""
-    from ..master.interfaces import check_interface
+    from ..master.interfaces import interface_findings
 
     if fmu.suffix.lower() in (".ssp", ".ssd"):
         explicit = ctx.get_parameter_source("role") is not click.core.ParameterSource.DEFAULT
         _check_ssp(fmu, role if explicit else None)
         return
-    problems = check_interface(fmu, role)
+    problems, warnings = interface_findings(fmu, role)
+    for w in warnings:
+        click.echo(f"warning: {w}")
     if not problems:
         click.echo(f"{fmu}: compatible with the {role} role")
         return

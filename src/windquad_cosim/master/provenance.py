@@ -203,7 +203,7 @@ def series_fields(spec: SystemSpec, fmus: Mapping[str, Any], names: list[str]) -
     out = {"time": TIME_FIELD, "step": STEP_FIELD, "run_id": RUN_ID_FIELD}
     for name in names:
         comp, _, var = name.partition(".")
-        variable = fmus[comp].variables.get(var) if comp in fmus else None
+        variable = fmus[comp].variables.get(var.split("[")[0]) if comp in fmus else None  # u[2]: an element of u
         out[name] = (variable_field(variable, comp) if variable is not None else
                      {UNIT: NO_UNIT, DESCRIPTION: f"{name}: optional, and this run's FMU does not have it "
                       "(all NaN)", UNIT_NOTE: "absent from the FMU", "kind": "variable"})
