@@ -145,7 +145,7 @@ def test_arrays_from_toml_lists_recorded_as_flattened_columns(tmp_path, anytype)
     comps = {"m": {"fmu": anytype["3.0"], "parameters": {"u": [4.0, 5.0, 6.0]}}}
     table, reason, _ = run(system(tmp_path, comps, record=["m.y", "m.ia", "m.u[1]"]))
     assert reason is ExitReason.COMPLETED
-    assert [c for c in table.column_names] == ["time", "m.y[0]", "m.y[1]", "m.y[2]", "m.ia[0]", "m.ia[1]", "m.u[1]"]
+    assert [c for c in table.column_names] == ["time", "step", "m.y[0]", "m.y[1]", "m.y[2]", "m.ia[0]", "m.ia[1]", "m.u[1]"]
     assert table["m.y[2]"].to_pylist() == [60.0] * 5 and table["m.ia[1]"].type == pa.int32()
     assert table["m.ia[1]"].to_pylist() == [-1999999999] * 5 and table["m.u[1]"].to_pylist() == [5.0] * 5
 
@@ -153,7 +153,7 @@ def test_arrays_from_toml_lists_recorded_as_flattened_columns(tmp_path, anytype)
 def test_a_structural_parameter_sizes_the_arrays(tmp_path, anytype):
     comps = {"m": {"fmu": anytype["3.0"], "parameters": {"n": 2, "u": [7.0, 8.0]}}}
     table, _, _ = run(system(tmp_path, comps, record=["m.y"]))
-    assert table.column_names == ["time", "m.y[0]", "m.y[1]"] and table["m.y[1]"].to_pylist() == [80.0] * 5
+    assert table.column_names == ["time", "step", "m.y[0]", "m.y[1]"] and table["m.y[1]"].to_pylist() == [80.0] * 5
     bad = {"m": {"fmu": anytype["3.0"], "parameters": {"u": [1.0, 2.0]}}}
     problems = check_report(system(tmp_path, bad)).problems
     assert problems == ["m.u: 2 values for 'u', an array of 3 Float64 values"]

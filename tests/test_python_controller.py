@@ -169,6 +169,17 @@ def test_gauss_seidel_order_does_not_depend_on_a_swapped_controllers_declaration
         np.testing.assert_allclose(flights[continuous_py_fmu][col], c[col], rtol=0, atol=1e-9, err_msg=col)
 
 
+def test_check_interface_warns_of_continuous_controller_outputs(py_fmu, continuous_py_fmu):
+    from windquad_cosim.master.interfaces import interface_findings
+
+    problems, warnings = interface_findings(continuous_py_fmu, "controller")
+    assert problems == [] and any("outputs v_q, tau_psi, psi_d" in w and "declared continuous" in w for w in warnings), warnings
+    assert not any("declared continuous" in w for w in interface_findings(py_fmu, "controller")[1])
+    out = subprocess.run([sys.executable, "-m", "windquad_cosim", "check-interface", str(continuous_py_fmu)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0 and "warning: outputs v_q" in out.stdout
+
+
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
     """The template is docs/model.md section 4 with sliding = false, heading_ff = false:
     the C controller with those switches flies the same flight, to rounding."""

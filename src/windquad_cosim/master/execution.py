@@ -521,6 +521,16 @@ class Simulation:
         names = [c for c in table.column_names if c not in ("time", "step")]
         return with_field_metadata(table, series_fields(self.spec, self.fmus, names))
 
+    def _record_columns(self) -> list[str]:
+        """The recorded columns in record.variables order (an array: one column per element)."""
+        out = []
+        for e in self.spec.record:
+            if self.typed_recorder is not None and e in self.typed_recorder.endpoints:
+                out += self.typed_recorder.names_of(e)
+            else:
+                out.append(str(e))
+        return out
+
     def close(self) -> None:
         """Terminate and free every FMU (or, with a pool, reset it for the next
         run); safe to call more than once. A failed FMU is not terminated (FMI

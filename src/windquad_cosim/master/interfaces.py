@@ -98,4 +98,16 @@ def interface_findings(fmu_path: Path | str, role: str = "controller",
             problems.append(f"'{req.name}' has unit {v.unit!r}; the {role} contract needs {req.unit!r}")
         elif finding:
             warnings.append(finding[1])
+    continuous = [r.name for r in contract(role, wiring) if r.causality == "output" and r.name in have
+                  and have[r.name].variability == "continuous"]
+    if continuous and _sampled_in(role, wiring):
+        warnings.append(f"outputs {', '.join(continuous)} are declared continuous, but the wiring treats the {role} "
+                        "as sampled (sampled = true): Gauss-Seidel steps it first and holds its commands over each "
+                        "step; declare them discrete, or set sampled = false if the law is continuous")
     return problems, warnings
+
+
+def _sampled_in(role: str, wiring: Path | None) -> bool:
+    """Whether the wiring says the role's component samples its inputs."""
+    path = standard_wiring() if wiring is None else wiring
+    return parse_system(read_toml(path), str(path)).components[role].sampled is True

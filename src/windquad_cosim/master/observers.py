@@ -89,6 +89,7 @@ class Recorder(Observer):
         self._n = 0
         self._read = None
         self._start, self._h = 0.0, 1.0
+        self._final: tuple[int, float] | None = None  # (row, time) of a final state an FMU ended within a step
 
     @property
     def started(self) -> bool:
@@ -100,6 +101,7 @@ class Recorder(Observer):
         self._read = sim.reader(self.names)
         self._start, self._h = float(sim.start_time), float(sim.h)
         self._n = 0
+        self._final = None
         self._append(sim)
 
     def stepped(self, sim: SimulationView) -> None:
@@ -109,6 +111,7 @@ class Recorder(Observer):
     def finished(self, sim: SimulationView) -> None:
         if self._read is not None:
             self._append(sim)
+            self._final = (self._n - 1, float(sim.time))  # off the grid: the FMU's own time
 
     def _append(self, sim: SimulationView) -> None:
         if self._n == self._rows:
@@ -122,7 +125,10 @@ class Recorder(Observer):
     def table(self, metadata: dict[str, str] | None = None) -> pa.Table:
         data = self._data[: self._n]
         steps = self._steps[: self._n].copy()
-        columns = {"time": grid_times(self._start, self._h, steps), "step": steps}
+        times = grid_times(self._start, self._h, steps)
+        if self._final is not None and self._final[0] < self._n:
+            times[self._final[0]] = self._final[1]
+        columns = {"time": times, "step": steps}
         for i, name in enumerate(self.names):
             columns[name] = data[:, i].copy()
         return pa.table(columns, metadata=metadata)
