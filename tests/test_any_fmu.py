@@ -145,7 +145,7 @@ def test_arrays_from_toml_lists_recorded_as_flattened_columns(tmp_path, anytype)
     comps = {"m": {"fmu": anytype["3.0"], "parameters": {"u": [4.0, 5.0, 6.0]}}}
     table, reason, _ = run(system(tmp_path, comps, record=["m.y", "m.ia", "m.u[1]"]))
     assert reason is ExitReason.COMPLETED
-    assert [c for c in table.column_names] == ["time", "step", "m.y[0]", "m.y[1]", "m.y[2]", "m.ia[0]", "m.ia[1]", "m.u[1]"]
+    assert table.column_names == ["time", "step", "m.y[0]", "m.y[1]", "m.y[2]", "m.ia[0]", "m.ia[1]", "m.u[1]"]
     assert table["m.y[2]"].to_pylist() == [60.0] * 5 and table["m.ia[1]"].type == pa.int32()
     assert table["m.ia[1]"].to_pylist() == [-1999999999] * 5 and table["m.u[1]"].to_pylist() == [5.0] * 5
 

@@ -173,7 +173,8 @@ def test_check_interface_warns_of_continuous_controller_outputs(py_fmu, continuo
     from windquad_cosim.master.interfaces import interface_findings
 
     problems, warnings = interface_findings(continuous_py_fmu, "controller")
-    assert problems == [] and any("outputs v_q, tau_psi, psi_d" in w and "declared continuous" in w for w in warnings), warnings
+    assert problems == []
+    assert any("outputs v_q, tau_psi, psi_d" in w and "declared continuous" in w for w in warnings), warnings
     assert not any("declared continuous" in w for w in interface_findings(py_fmu, "controller")[1])
     out = subprocess.run([sys.executable, "-m", "windquad_cosim", "check-interface", str(continuous_py_fmu)],
                          capture_output=True, text=True)
