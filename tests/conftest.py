@@ -10,7 +10,8 @@ from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.paths import fmu_build_dir, models_dir
 
 VERSIONS = ("2.0", "3.0")
-MODELS = ("plant", "wind", "reference", "controller", "controller_pid", "controller_nominal", "controller_dob")
+MODELS = ("plant", "wind", "reference", "controller", "controller_pid", "controller_nominal", "controller_dob",
+          "quadrotor")
 
 
 class BuiltFmus:
