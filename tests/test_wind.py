@@ -317,3 +317,65 @@ def test_dryden_standard_deviation_and_autocorrelation(path):
     # the two axes come from separate draws: uncorrelated (SE^2 = sum_k rho_u,k rho_v,k / N)
     cross = np.corrcoef(u, v)[0, 1]
     assert abs(cross) < 5 * math.sqrt(np.sum(_autocorrelation(rho_u) * _autocorrelation(rho_v)) / n)
+
+
+# -- the vertical component (VEHICLE.md: the full vehicle sees 3-D wind) -------
+
+def run_xyz(path, n: int, h: float = 0.01, **params) -> np.ndarray:
+    with FmuDriver(path) as d:
+        d.initialize(**params)
+        vr = [d._vr("wind_x"), d._vr("wind_y"), d._vr("wind_z")]
+        get = d.fmu.getReal if d.version == "2.0" else d.fmu.getFloat64
+        out = np.empty((n, 3))
+        for k in range(n):
+            d.fmu.doStep(k * h, h)
+            out[k] = get(vr)
+    return out
+
+
+def test_vertical_wind_is_zero_at_its_defaults(path):
+    w = run_xyz(path, 500, a_x=1.0, gust_x=2.0, t_g=1.0, **TURB)
+    assert np.all(w[:, 2] == 0.0)
+
+
+def test_vertical_parameters_leave_the_horizontal_wind_bit_for_bit(path):
+    """The vertical filter draws from its own stream: switching it on (and a
+    vertical gust) changes nothing on x and y."""
+    base = run_xyz(path, 2000, a_x=1.0, gust_x=2.0, t_g=1.0, seed=5, **TURB)
+    vertical = run_xyz(path, 2000, a_x=1.0, gust_x=2.0, t_g=1.0, seed=5, sigma_w=1.0, L_w=3.0, gust_z=1.5, **TURB)
+    assert np.array_equal(base[:, :2], vertical[:, :2])
+    assert np.all(vertical[:, 2] != 0.0)
+
+
+def test_vertical_gust_is_the_one_minus_cosine(path):
+    w = run_xyz(path, 400, gust_z=-1.5, t_g=1.0, d_g=2.0, **NO_MEAN_WIND)
+    t = 0.01 * np.arange(1, 401)
+    inside = (t > 1.0 + 1e-9) & (t < 3.0 - 1e-9)
+    expected = np.where(inside, -0.75 * (1.0 - np.cos(2.0 * math.pi * (t - 1.0) / 2.0)), 0.0)
+    assert np.abs(w[:, 2] - expected).max() < 1e-12
+    assert np.all(w[:, :2] == 0.0)
+
+
+def test_vertical_dryden_standard_deviation_and_autocorrelation(path):
+    """As the lateral test above, for the vertical filter (same second-order
+    form, MIL-F-8785C): 100 000 samples, tau_w = 0.05 s, 5 standard errors."""
+    n, T, V, sigma_w, L_w = 100_000, 0.01, 12.0, 0.8, 0.6
+    tau = L_w / V
+    w = run_xyz(path, n, T, sigma_w=sigma_w, L_w=L_w, V_turb=V, h_turb=T, seed=99, sigma_v=2.0, L_v=0.6,
+                **NO_MEAN_WIND)
+    z = w[:, 2]
+    r = T / tau
+    Phi = math.exp(-r) * np.array([[1 + r, T], [-T / tau ** 2, 1 - r]])
+    P = np.diag([tau ** 3 / 4, tau / 4])
+    C = sigma_w * math.sqrt(tau) * np.array([1 / tau ** 2, math.sqrt(3) / tau])
+    rho = np.empty(3000)
+    PC = P @ C
+    for k in range(len(rho)):
+        rho[k] = C @ PC / sigma_w ** 2
+        PC = Phi @ PC
+    se_mean, se_std, se_r1 = standard_errors(rho, n)
+    assert abs(z.mean()) < 5 * se_mean * sigma_w
+    assert z.std() / sigma_w == pytest.approx(1.0, abs=5 * se_std)
+    assert lag1(z) == pytest.approx(rho[1], abs=5 * se_r1)
+    # its own stream: uncorrelated with the lateral filter of the same time constant
+    assert abs(np.corrcoef(w[:, 1], z)[0, 1]) < 5 * math.sqrt(np.sum(_autocorrelation(rho) ** 2) / n)

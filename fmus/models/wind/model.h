@@ -18,6 +18,9 @@ typedef struct {
     double phi[2][2];  /* x[k+1] = phi x[k] + lq n[k] */
     double lq[2][2];   /* lower Cholesky factor of Q */
     double c[2];       /* lateral output row C (includes sigma_v) */
+    Rng rng_w;         /* the vertical filter's own stream: the horizontal ones stay those of the 2-D model */
+    double xw[2];      /* vertical Dryden filter state (second order, like the lateral one) */
+    double phi_w[2][2], lq_w[2][2], c_w[2];
 } ModelData;
 
 #endif
