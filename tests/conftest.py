@@ -11,7 +11,7 @@ from windquad_cosim.paths import fmu_build_dir, models_dir
 
 VERSIONS = ("2.0", "3.0")
 MODELS = ("plant", "wind", "reference", "controller", "controller_pid", "controller_nominal", "controller_dob",
-          "quadrotor")
+          "quadrotor", "autopilot")
 
 
 class BuiltFmus:

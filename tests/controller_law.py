@@ -18,7 +18,8 @@ and hold outputs between samples (ZOH). At a sample:
   e1 = wrap(psi - raw); e2 = r - psi_d'; z = eps e2 + tanh(e1);
   tau_psi = sat(I_z (psi_d'' - 2 z / eps^2), tau_max).
   outputs: v_q, tau_psi, psi_d, e_r = e2, w_hat = the W_hat used in u at this sample, s = S.
-  then update: if adaptive W_hat += h_c Lambda S (forward Euler); propagate the filter
+  then update: if adaptive W_hat += h_c Lambda S (forward Euler; not while freeze_on_saturation
+    and saturated > 0.5); propagate the filter
     exactly over h_c with psi_d held (critically damped: with e = f - psi_d,
     [e, fd](T) = exp(-wT) [[1 + wT, T], [-w^2 T, 1 - wT]] [e, fd](0)).
 W_hat starts at (w_hat_x0, w_hat_y0) at initialization; the initial outputs
@@ -38,8 +39,10 @@ DEFAULTS = {  # MODEL.md section 5
     "phi": 0.2, "eps": 0.25, "omega_f": 20.0, "tau_max": 50.0, "I_z": 1.0, "h_c": 0.01,
     "w_hat_x0": 0.0, "w_hat_y0": 0.0,
     "adaptive": True, "sliding": True, "heading_ff": True, "bidirectional": False,
+    "freeze_on_saturation": False,  # VEHICLE.md section 2: anti-wind-up behind the full vehicle's autopilot
 }
 INPUTS = ("x", "y", "psi", "r", "x_d", "y_d", "vx_d", "vy_d", "ax_d", "ay_d")
+VEHICLE_INPUTS = ("saturated",)  # from the full vehicle's autopilot; 0 when not connected
 OUTPUTS = ("v_q", "tau_psi", "psi_d", "e_r", "w_hat_x", "w_hat_y", "s_x", "s_y")
 
 
@@ -80,10 +83,10 @@ class ControllerLaw:
 
     @staticmethod
     def _inputs(inputs: dict) -> dict:
-        unknown = set(inputs) - set(INPUTS)
+        unknown = set(inputs) - set(INPUTS) - set(VEHICLE_INPUTS)
         if unknown:
             raise KeyError(f"unknown inputs {sorted(unknown)}")
-        return {**{n: 0.0 for n in INPUTS}, **inputs}
+        return {**{n: 0.0 for n in INPUTS + VEHICLE_INPUTS}, **inputs}
 
     def do_step(self, t: float, h: float, **inputs) -> dict:
         i = self._inputs(inputs)
@@ -134,7 +137,7 @@ class ControllerLaw:
             "s_x": S[0], "s_y": S[1],
         }
 
-        if p["adaptive"]:
+        if p["adaptive"] and not (p["freeze_on_saturation"] and i["saturated"] > 0.5):
             for j in range(2):
                 self.w_hat[j] += p["h_c"] * Lam[j] * S[j]
         h_c = p["h_c"]

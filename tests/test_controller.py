@@ -9,7 +9,7 @@ import random
 import pytest
 from scipy.integrate import solve_ivp
 
-from controller_law import DEFAULTS, INPUTS, OUTPUTS, ControllerLaw, wrap
+from controller_law import DEFAULTS, INPUTS, OUTPUTS, VEHICLE_INPUTS, ControllerLaw, wrap
 from fmu_driver import FmuDriver
 
 TOL = 1e-12
@@ -368,7 +368,7 @@ def test_parameters_out_of_range_are_refused(ctrl):
 def test_interface(ctrl):
     md = ctrl.md
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-    assert inputs == list(INPUTS)
+    assert inputs == list(INPUTS + VEHICLE_INPUTS)
     assert [o.variable.name for o in md.outputs] == list(OUTPUTS)
     assert all(o.dependencies == [] for o in md.outputs)  # no feedthrough
     assert all(o.variable.variability == "discrete" for o in md.outputs)
@@ -380,3 +380,24 @@ def test_interface(ctrl):
             assert start_value in (value, str(value).lower())
         else:
             assert float(start_value) == value
+
+
+def test_adaptation_freezes_while_the_autopilot_saturates_only_when_asked(ctrl):
+    """freeze_on_saturation (VEHICLE.md section 2): W_hat holds while the input
+    saturated is 1, adapts otherwise; off (the default) the input is ignored."""
+    rng = random.Random(16)
+    h = 0.01
+    for freeze in (True, False):
+        params = {**random_params(rng, h), "h_c": h, "adaptive": True, "freeze_on_saturation": freeze}
+        inputs = random_inputs(rng)
+        law = ControllerLaw(**params)
+        assert_agree(start(ctrl, params, 0.0, **inputs), law.initialize(0.0, **inputs), "initial")
+        held = []
+        for n in range(120):
+            inputs["x"] += 0.05
+            inputs["saturated"] = 1.0 if 30 <= n < 70 else 0.0
+            got = step(ctrl, h, **inputs)
+            assert_agree(got, law.do_step(n * h, h, **inputs), f"freeze={freeze} step {n}")
+            if 32 <= n < 70:
+                held.append((got["w_hat_x"], got["w_hat_y"]))
+        assert (len(set(held)) == 1) == freeze

@@ -16,7 +16,8 @@
  *   e1 = wrap(psi - raw); e2 = r - psi_d'; z = eps e2 + tanh(e1);
  *   tau_psi = sat(I_z (psi_d'' - 2 z / eps^2), tau_max).
  *   outputs: v_q, tau_psi, psi_d, e_r = e2, w_hat = the W_hat used in u at this sample, s = S.
- *   then update: if adaptive W_hat += h_c Lambda S (forward Euler); propagate the filter
+ *   then update: if adaptive W_hat += h_c Lambda S (forward Euler; skipped while freeze_on_saturation
+ *     and the input saturated > 0.5); propagate the filter
  *     exactly over h_c with psi_d held (critically damped: with e = f - psi_d,
  *     [e, fd](T) = exp(-wT) [[1 + wT, T], [-w^2 T, 1 - wT]] [e, fd](0)).
  * W_hat starts at (w_hat_x0, w_hat_y0) at initialization; the initial outputs
@@ -53,7 +54,8 @@ void law_sample(Variables *v, LawState *c, bool fresh) {
     v->s_x = S[0];
     v->s_y = S[1];
 
-    if (v->adaptive)
+    /* anti-wind-up (VEHICLE.md section 2): no adaptation while the autopilot saturates, if asked */
+    if (v->adaptive && !(v->freeze_on_saturation && v->saturated > 0.5))
         for (i = 0; i < 2; i++) c->w_hat[i] += v->h_c * Lambda[i] * S[i];
 }
 

@@ -7,54 +7,12 @@
 #include <math.h>
 
 #include "cosim.h"
+#include "rigid_body.h"
 
 static const double PI = 3.14159265358979323846;
 
 static double clip(double u, double lo, double hi) { return fmax(lo, fmin(hi, u)); }
 static double wrap(double a) { return a - 2.0 * PI * ceil((a - PI) / (2.0 * PI)); }
-
-static void cross(const double a[3], const double b[3], double c[3]) {
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* Rotation matrix (body to world) of q = (x, y, z, w), normalised first: the
- * RK4 stages see quaternions slightly off the unit sphere. */
-static void rotation(const double q_in[4], double R[3][3]) {
-    double n = sqrt(q_in[0] * q_in[0] + q_in[1] * q_in[1] + q_in[2] * q_in[2] + q_in[3] * q_in[3]);
-    double x = q_in[0] / n, y = q_in[1] / n, z = q_in[2] / n, w = q_in[3] / n;
-    R[0][0] = 1.0 - 2.0 * (y * y + z * z); R[0][1] = 2.0 * (x * y - z * w); R[0][2] = 2.0 * (x * z + y * w);
-    R[1][0] = 2.0 * (x * y + z * w); R[1][1] = 1.0 - 2.0 * (x * x + z * z); R[1][2] = 2.0 * (y * z - x * w);
-    R[2][0] = 2.0 * (x * z - y * w); R[2][1] = 2.0 * (y * z + x * w); R[2][2] = 1.0 - 2.0 * (x * x + y * y);
-}
-
-/* The body-frame wrench at body airspeed vb, body rates w and rotor speeds om. */
-static void body_wrench(const ModelData *m, const double vb[3], const double w[3], const double om[4],
-                        double F[3], double M[3]) {
-    const Variables *v = &m->v;
-    double speed = sqrt(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
-    int i, k;
-    F[0] = -speed * v->c_Dx * vb[0];  /* parasitic drag at the centre of mass */
-    F[1] = -speed * v->c_Dy * vb[1];
-    F[2] = -speed * v->c_Dz * vb[2];
-    M[0] = M[1] = M[2] = 0.0;
-    for (i = 0; i < 4; i++) {
-        double wr[3], vi[3], f[3], mr[3];
-        cross(w, m->hub[i], wr);
-        for (k = 0; k < 3; k++) vi[k] = vb[k] + wr[k];  /* local airspeed at the hub */
-        f[0] = -om[i] * v->k_d * vi[0];                   /* rotor drag (H force) */
-        f[1] = -om[i] * v->k_d * vi[1];
-        f[2] = v->k_eta * om[i] * om[i] + v->k_h * (vi[0] * vi[0] + vi[1] * vi[1])  /* thrust, translational lift */
-               - om[i] * v->k_z * vi[2];                                            /* induced inflow */
-        cross(m->hub[i], f, mr);
-        for (k = 0; k < 3; k++) {
-            F[k] += f[k];
-            M[k] += mr[k];
-        }
-        M[2] += m->dir[i] * v->k_m * om[i] * om[i];
-    }
-}
 
 static void derivatives(const ModelData *m, const double s[N_STATES], double d[N_STATES]) {
     const Variables *v = &m->v;
@@ -64,19 +22,19 @@ static void derivatives(const ModelData *m, const double s[N_STATES], double d[N
     const double I[3] = {v->Ixx, v->Iyy, v->Izz};
     double R[3][3], vb[3], F[3], M[3], Iw[3], gyro[3];
     int i, k;
-    rotation(q, R);
+    rb_rotation(q, R);
     for (i = 0; i < 3; i++) {  /* vb = R^T (v - W) */
         vb[i] = 0.0;
         for (k = 0; k < 3; k++) vb[i] += R[k][i] * (s[S_V + k] - wind[k]);
     }
-    body_wrench(m, vb, w, s + S_OM, F, M);
+    rb_body_wrench(v, &m->geo, vb, w, s + S_OM, F, M);
     for (i = 0; i < 3; i++) {
         d[S_P + i] = s[S_V + i];
         d[S_V + i] = (R[i][0] * F[0] + R[i][1] * F[1] + R[i][2] * F[2]) / v->m;
         Iw[i] = I[i] * w[i];
     }
     d[S_V + 2] -= v->g;
-    cross(w, Iw, gyro);
+    rb_cross(w, Iw, gyro);
     for (i = 0; i < 3; i++) d[S_W + i] = (M[i] - gyro[i]) / I[i];
     /* q' = 1/2 q (x) (w, 0) */
     d[S_Q + 0] = 0.5 * (q[3] * w[0] + q[1] * w[2] - q[2] * w[1]);
@@ -93,22 +51,14 @@ static void normalise(double q[4]) {
 }
 
 static double yaw_of(const double q[4]) {
-    return atan2(2.0 * (q[3] * q[2] + q[0] * q[1]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
-}
-
-/* q = qz(psi) (x) qy(theta) (x) qx(phi): the ZYX Euler angles' quaternion */
-static void quat_zyx(double psi, double theta, double phi, double q[4]) {
-    double cz = cos(psi / 2), sz = sin(psi / 2), cy = cos(theta / 2), sy = sin(theta / 2);
-    double cx = cos(phi / 2), sx = sin(phi / 2);
-    q[0] = cz * cy * sx - sz * sy * cx;
-    q[1] = cz * sy * cx + sz * cy * sx;
-    q[2] = sz * cy * cx - cz * sy * sx;
-    q[3] = cz * cy * cx + sz * sy * sx;
+    double phi, theta, psi;
+    rb_euler(q, &phi, &theta, &psi);
+    return psi;
 }
 
 /* Trim: the level hover, or, for a non-zero initial velocity (or trim = true),
  * the attitude with yaw psi0 and the common rotor speed at which the vehicle
- * does not accelerate at air velocity v0 - W(0). With w = 0 and equal rotor
+ * does not accelerate at air velocity v(0) - W(0). With w = 0 and equal rotor
  * speeds all hubs see the same airspeed, so every moment cancels (the rotors
  * are symmetric about the centre of mass, the reaction torques sum to zero)
  * and only the force balance R F_b = m g e_z is left: fixed-point iteration on
@@ -116,20 +66,20 @@ static void quat_zyx(double psi, double theta, double phi, double q[4]) {
  * body force (drags, inflow), and 4 (k_eta Om^2 + k_h v_xy^2) = |.|. */
 static Status trim(Instance *inst, ModelData *m) {
     const Variables *v = &m->v;
-    const double va[3] = {v->vx0 - v->wind_x, v->vy0 - v->wind_y, v->vz0 - v->wind_z};
+    const double va[3] = {m->s[S_V + 0] - v->wind_x, m->s[S_V + 1] - v->wind_y, m->s[S_V + 2] - v->wind_z};
     const double zero[3] = {0.0, 0.0, 0.0};
     double q[4], R[3][3], om = sqrt(v->m * v->g / (4.0 * v->k_eta)), phi = 0.0, theta = 0.0;
     int it, i, k;
     for (it = 0; it < 200; it++) {
         double vb[3], F[3], Mb[3], oms[4] = {om, om, om, om}, N[3], Fw[3], c[3], norm, lift, om_new;
         double phi_new, theta_new;
-        quat_zyx(v->psi0, theta, phi, q);
-        rotation(q, R);
+        rb_quat_zyx(v->psi0, theta, phi, q);
+        rb_rotation(q, R);
         for (i = 0; i < 3; i++) {
             vb[i] = 0.0;
             for (k = 0; k < 3; k++) vb[i] += R[k][i] * va[k];
         }
-        body_wrench(m, vb, zero, oms, F, Mb);
+        rb_body_wrench(v, &m->geo, vb, zero, oms, F, Mb);
         lift = 4.0 * (v->k_eta * om * om + v->k_h * (vb[0] * vb[0] + vb[1] * vb[1]));
         N[0] = F[0];
         N[1] = F[1];
@@ -146,7 +96,7 @@ static Status trim(Instance *inst, ModelData *m) {
         om_new = sqrt(om_new);
         if (fabs(om_new - om) < 1e-12 * om && fabs(phi_new - phi) < 1e-15 && fabs(theta_new - theta) < 1e-15) {
             om = om_new; phi = phi_new; theta = theta_new;
-            quat_zyx(v->psi0, theta, phi, q);
+            rb_quat_zyx(v->psi0, theta, phi, q);
             if (om < v->omega_min || om > v->omega_max) break;
             for (i = 0; i < 4; i++) m->s[S_Q + i] = q[i];
             for (i = 0; i < 4; i++) m->s[S_OM + i] = om;
@@ -162,25 +112,23 @@ static Status trim(Instance *inst, ModelData *m) {
 
 Status model_initialize(Instance *inst, ModelData *m) {
     const Variables *v = &m->v;
-    const double angle[4] = {v->angle_1, v->angle_2, v->angle_3, v->angle_4};
-    const double dir[4] = {v->dir_1, v->dir_2, v->dir_3, v->dir_4};
     int i;
-    for (i = 0; i < 4; i++) {
-        m->hub[i][0] = v->arm * cos(angle[i]);
-        m->hub[i][1] = v->arm * sin(angle[i]);
-        m->hub[i][2] = 0.0;
-        m->dir[i] = dir[i];
-    }
+    rb_geometry(v, &m->geo);
     m->s[S_P + 0] = v->x0;
     m->s[S_P + 1] = v->y0;
     m->s[S_P + 2] = v->z0;
     m->s[S_V + 0] = v->vx0;
     m->s[S_V + 1] = v->vy0;
     m->s[S_V + 2] = v->vz0;
+    if (v->v_a0 != 0.0) {  /* airspeed along the heading: flying with the air mass */
+        m->s[S_V + 0] += v->v_a0 * cos(v->psi0) + v->wind_x;
+        m->s[S_V + 1] += v->v_a0 * sin(v->psi0) + v->wind_y;
+        m->s[S_V + 2] += v->wind_z;
+    }
     for (i = 0; i < 3; i++) m->s[S_W + i] = 0.0;
     m->psi = v->psi0;
-    if (v->trim || v->vx0 != 0.0 || v->vy0 != 0.0 || v->vz0 != 0.0) return trim(inst, m);
-    quat_zyx(v->psi0, 0.0, 0.0, m->s + S_Q);  /* level hover at rest */
+    if (v->trim || m->s[S_V + 0] != 0.0 || m->s[S_V + 1] != 0.0 || m->s[S_V + 2] != 0.0) return trim(inst, m);
+    rb_quat_zyx(v->psi0, 0.0, 0.0, m->s + S_Q);  /* level hover at rest */
     for (i = 0; i < 4; i++) m->s[S_OM + i] = sqrt(v->m * v->g / (4.0 * v->k_eta));
     return STATUS_OK;
 }
@@ -188,7 +136,7 @@ Status model_initialize(Instance *inst, ModelData *m) {
 void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
     Variables *v = &m->v;
     const double *s = m->s, *q = s + S_Q;
-    double sp, cp;
+    double sp, cp, yaw;
     (void)inst;
     (void)t;
     v->x = s[S_P + 0];
@@ -201,9 +149,8 @@ void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
     v->qy = q[1];
     v->qz = q[2];
     v->qw = q[3];
-    v->phi = atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]));
-    v->theta = asin(clip(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0));
-    v->psi = m->psi;
+    rb_euler(q, &v->phi, &v->theta, &yaw);
+    v->psi = m->psi;  /* the unwrapped yaw */
     v->p_b = s[S_W + 0];
     v->q_b = s[S_W + 1];
     v->r_b = s[S_W + 2];

@@ -2,6 +2,7 @@
 #define MODEL_H
 
 #include "model_vars.h"
+#include "rigid_body.h"
 
 /* state: position, world velocity, quaternion (x y z w, body to world), body rates, rotor speeds */
 enum { S_P = 0, S_V = 3, S_Q = 6, S_W = 10, S_OM = 13, N_STATES = 17 };
@@ -10,8 +11,7 @@ typedef struct {
     Variables v;
     double s[N_STATES];
     double psi;          /* yaw, unwrapped along the internal steps */
-    double hub[4][3];    /* rotor hub positions in the body frame, from arm and angle_i */
-    double dir[4];       /* spin directions */
+    Geometry geo;        /* hubs and spin directions, from arm, angle_i, dir_i */
 } ModelData;
 
 #endif

@@ -142,7 +142,7 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
 
 
 def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
-    """Every value given names a parameter or undriven input and fits it; every input gets a value."""
+    """Every value given names a parameter or undriven input and fits it; every continuous input gets a value."""
     for name, comp in spec.components.items():
         fmu = fmus.get(name)
         if fmu is None:
@@ -166,6 +166,10 @@ def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, 
             if problem:
                 problems.append(problem)
         for var in fmu.md.modelVariables:
+            # a discrete input is a flag from an optional partner (the controller's `saturated` from the
+            # full vehicle's autopilot): unconnected, it keeps its start value; a continuous one is a wiring bug
+            if var.variability == "discrete":
+                continue
             if var.causality == "input" and (name, var.name) not in driven and var.name not in comp.parameters:
                 problems.append(f"input {name}.{var.name} is neither connected nor given a value "
                                 f"(connect it, or set it under [components.{name}.parameters])")
