@@ -8,7 +8,7 @@ WQ     := $(VENV)/bin/windquad
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
 
 .DEFAULT_GOAL := help
-.PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench clean
+.PHONY: help venv libtbb fmus test test-fast lint run-campaign accuracy bench clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
@@ -40,6 +40,10 @@ test: fmus ## run the whole test suite (slow tests included)
 
 test-fast: fmus ## run the tests not marked slow
 	$(PY) -m pytest -m "not slow"
+
+lint: venv ## ruff and the layer contract (make test runs both too)
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/lint-imports
 
 run-campaign: fmus ## run the paper reproduction campaigns and the step-size study; writes results/reproduction.html
 	@for c in $(CAMPAIGNS); do $(WQ) run-campaign experiments/$$c.toml || exit 1; done

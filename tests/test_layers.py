@@ -53,3 +53,14 @@ def test_ruff_lint_passes():
     proc = subprocess.run([BIN / "ruff", "check", "--no-cache", "src", "tests"], cwd=REPO_ROOT,
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_every_function_is_under_100_lines():
+    import ast
+
+    long = []
+    for path in sorted((REPO_ROOT / "src" / "windquad_cosim").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 100:
+                long.append(f"{path.relative_to(REPO_ROOT)}:{node.lineno} {node.name}")
+    assert long == [], "split these at their sections: " + ", ".join(long)

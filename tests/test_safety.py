@@ -325,3 +325,21 @@ def test_main_process_killed_ten_times_loses_and_duplicates_nothing(tmp_path, fa
     for pid in pids:
         assert not _children(pid), f"processes of the killed campaign {pid} are still running"
     assert list(scratch.iterdir()) == [], "scratch folders were left behind"
+
+
+def test_a_diverged_run_has_no_plausible_metrics(tmp_path):
+    path = tmp_path / "diverge.toml"
+    path.write_text(f'extends = "{REPO_ROOT / "experiments" / "straight_line.toml"}"\n'
+                    '[campaign]\nname = "diverge"\n[master]\nstop_time = 12.0\n'
+                    '[design]\nmethod = "grid"\n[design.values]\n"master.divergence_limit" = [100.0, 1e6]\n')
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "res", workers=1,
+                                                                 progress=False))
+    runs = pd.read_parquet(result.directory / "runs.parquet").sort_values("index")
+    diverged, completed = runs.iloc[0], runs.iloc[1]
+    assert diverged.status == "diverged" and completed.status == "completed"
+    assert not diverged.message.startswith("diverged"), "the status is said once, not again in the message"
+    assert diverged.message.startswith("|plant.x| = ")
+    from windquad_cosim.campaign.metrics import METRICS
+    for m in METRICS:
+        assert math.isnan(diverged[m.name]), f"{m.name} of a diverged run must be NaN"
+    assert math.isfinite(completed["rms_pos_error"])
