@@ -8,7 +8,7 @@ WQ     := $(VENV)/bin/windquad
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
 
 .DEFAULT_GOAL := help
-.PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench clean
+.PHONY: help venv libtbb fmus kernel test test-fast run-campaign accuracy bench clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
@@ -32,8 +32,12 @@ libtbb:
 
 venv: $(VENV)/.installed ## create the virtual environment with every dependency
 
-fmus: venv ## compile every model in fmus/ for FMI 2.0 and 3.0 into build/fmus
+fmus: venv ## compile every model in fmus/ for FMI 2.0 and 3.0 into build/fmus (and the master's native kernel)
 	$(PY) -m windquad_cosim.fmubuild --out $(FMU_DIR)
+	@$(MAKE) --no-print-directory kernel
+
+kernel: venv ## compile the master's native stepping loop into build/kernel (else it is built on first use)
+	$(PY) -m windquad_cosim.master.kernel
 
 test: fmus ## run the whole test suite (slow tests included)
 	$(PY) -m pytest

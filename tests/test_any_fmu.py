@@ -188,6 +188,8 @@ def test_event_mode_counts_what_fmpy_counts(tmp_path, anytype):
     with Simulation(spec) as sim:
         table = sim.run()
         assert sim.components["m"].event_mode
+        # event mode steps through Python (and other types record through the TypedRecorder)
+        assert sim.loop == "python" and sim.loop_reason
     assert table["m.ticks"].to_pylist() == list(range(9))
     ref = fmpy.simulate_fmu(anytype["3.0"], stop_time=2.0, output_interval=H, start_values={"t_event": 0.25},
                             output=["ticks"])

@@ -389,3 +389,16 @@ def test_two_python_fmus_from_scripts_of_one_name_each_run_their_own(tmp_path, c
         finals.append(float((df["plant.y"] - df["reference.y_d"]).iloc[20]))  # at t = 1 s
     # from y0 = 1 m a stiffer gain is closer at 1 s (were the first script run twice, equal)
     assert abs(finals[1]) < abs(finals[0]) - 0.05
+
+
+def test_the_native_kernel_steps_a_python_controller_bit_for_bit(py_fmu):
+    """ctypes releases the GIL for every FMU call, from Python as from the
+    kernel, and pythonfmu takes it in each call: the kernel runs it, exactly."""
+    tables = {}
+    for kernel in ("python", "native"):
+        spec = load_system(STRAIGHT_LINE, {"controller.fmu": str(py_fmu), "master.stop_time": 4.0,
+                                           "master.kernel": kernel})
+        with Simulation(spec) as sim:
+            tables[kernel] = sim.run()
+            assert sim.loop == kernel and sim.exit_reason.value == "completed"
+    pd.testing.assert_frame_equal(tables["python"].to_pandas(), tables["native"].to_pandas(), check_exact=True)

@@ -219,7 +219,8 @@ def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
                            **({"sampled": c.sampled} if c.sampled is not None else {})}  # it fixes the order
                        for n, c in sorted(spec.components.items())},
         "connections": sorted(str(c) for c in spec.connections),
-        "master": asdict(spec.master),
+        # the loop (master.kernel) gives the same results bit for bit: not part of the id
+        "master": {k: v for k, v in asdict(spec.master).items() if k != "kernel"},
         "record": [str(e) for e in spec.record],
         "interval": spec.output_interval,
     }

@@ -45,7 +45,7 @@ from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
-               "write_s", "reused")  # reused: the run's FMU instances were reset, not loaded
+               "write_s", "reused", "loop")  # reused: the run's FMU instances were reset, not loaded
 
 # unit and meaning of the columns of runs.parquet that are not values or metrics
 BOOKKEEPING_FIELDS = {
@@ -61,6 +61,8 @@ BOOKKEEPING_FIELDS = {
     "step_s": ("s", "wall-clock time of the stepping"),
     "write_s": ("s", "wall-clock time to measure the metrics and write the series"),
     "reused": ("-", "whether the run's FMU instances were reset from an earlier run instead of loaded"),
+    "loop": ("-", "the stepping loop that ran the run: native (the C kernel) or python (master.kernel, and why "
+                  "not native: the journal's loop_reason)"),
     "overrides": ("-", "the command line's --set values of the invocation that ran the run, as JSON"),
 }
 FMU_FIELDS = {"fmu": "the component's FMU file (relative to the project when inside it)",

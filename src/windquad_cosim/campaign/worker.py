@@ -106,14 +106,16 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     try:
         sim.initialize()
         t1 = time.perf_counter()
-        while sim.step():
-            pass
+        sim.advance()
         out["step_s"] = time.perf_counter() - t1
         out["status"], out["message"] = sim.exit_reason.value, sim.exit_message
     except FmuError as exc:
         out.update(status=ExitReason.ERROR.value, message=str(exc))
     finally:
         out.update(sim.timings)
+        out["loop"] = sim.loop  # "native" or "python": which stepping loop ran
+        if sim.loop_reason:
+            out["loop_reason"] = sim.loop_reason
         out["reused"] = bool(sim.components) and all(c.resets > 0 for c in sim.components.values())
         if sim.recorder is not None and sim.recorder.started:
             table = sim.table()

@@ -21,6 +21,12 @@ calls an algorithm in this order:
 An FmuError raised by a component goes up to the execution, which decides
 what it means (an error, or the refusal of a value that had diverged).
 
+This module is the reference implementation of a step. Simulation.run runs
+the same plan in the native kernel (master/kernel/kernel.c) when it can: the
+same calls and floating-point operations in the same order on the same
+arrays (bus, _prev, _t_last, _t_prev), handing discard and terminate back to
+_discarded / _terminated here. A change to a step here is a change there.
+
 Exchange semantics (the delay each choice introduces, tested in
 tests/test_master_semantics.py, and without FMUs in tests/test_algorithm.py):
 - Jacobi: every component due at t gets its inputs from outputs at t, then

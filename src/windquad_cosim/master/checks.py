@@ -14,7 +14,7 @@ from ..errors import SystemDescriptionError
 from . import fmitypes
 from .component import UnpackedFmu, element_count, is_array, refusal_of, unpack
 from .ordering import algebraic_loops
-from .system import ALGORITHMS, EXTRAPOLATIONS, SystemSpec
+from .system import ALGORITHMS, EXTRAPOLATIONS, KERNELS, SystemSpec
 
 _ELEMENT = re.compile(r"^(.*)\[(\d+)\]$")
 
@@ -400,6 +400,8 @@ def _master_problems(spec: SystemSpec) -> list[str]:
                         f"{m.stop_time - m.start_time} s: the final state would not be recorded")
     if m.algorithm not in ALGORITHMS:
         problems.append(f"master.algorithm {m.algorithm!r} is not one of {ALGORITHMS}")
+    if m.kernel not in KERNELS:
+        problems.append(f"master.kernel {m.kernel!r} is not one of {KERNELS}")
     if m.order:
         missing = set(spec.components) - set(m.order)
         unknown = [c for c in m.order if c not in spec.components]

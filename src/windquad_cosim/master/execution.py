@@ -140,6 +140,8 @@ class Simulation:
         self._links: dict[str, list[Link]] = {}
         self.bus = np.zeros(0)
         self._started = False
+        self.loop = ""         # the stepping loop run() used: "native" or "python"
+        self.loop_reason = ""  # why the Python loop ran when the native one was not asked against
 
     # -- set-up -----------------------------------------------------------------
     @property
@@ -311,6 +313,11 @@ class Simulation:
         except FmuError as exc:
             self._refused(exc, t + self.h)
             return False
+        return self._finish_step(n, end)
+
+    def _finish_step(self, n: int, end) -> bool:
+        """Base step n has been taken (or ended the run: `end`): the step
+        counter, the divergence check, the observers, the stop time."""
         if end is not None:
             if end.completed:
                 self.step_index = n + 1
@@ -471,6 +478,12 @@ class Simulation:
     # -- whole runs ---------------------------------------------------------------
     def run(self, stop_time: float | None = None, progress: Callable[[int, int], None] | None = None) -> pa.Table:
         """Step to stop_time (default: master.stop_time) and return the recording."""
+        self.advance(stop_time, progress)
+        return self.table()
+
+    def advance(self, stop_time: float | None = None, progress: Callable[[int, int], None] | None = None) -> None:
+        """Step to stop_time (default: master.stop_time), in the native kernel
+        when master.kernel allows and it can run the plan (`loop` says which ran)."""
         if not self._started:
             self.initialize()
         planned = grid_steps(self.spec.master.stop_time - self.start_time, self.h)
@@ -489,7 +502,10 @@ class Simulation:
         if self.exit_reason is ExitReason.COMPLETED and target > self.step_index:
             self.exit_reason = None  # an earlier run(stop_time) ended sooner: go on from there
         self.total_steps = max(target, self.step_index)
+        native = self._native_loop()
         with np.errstate(over="ignore"):  # a diverging run overflows the check's dot product
+            if native is not None:
+                self._run_native(native, progress)
             while self.exit_reason is None and self.step_index < self.total_steps:
                 if not self.step():
                     break
@@ -499,7 +515,80 @@ class Simulation:
             progress(self.step_index, self.total_steps)
         if self.exit_reason is None:
             self._end(ExitReason.COMPLETED, "")
-        return self.table()
+
+    def _native_loop(self):
+        """The native kernel for this run (master/kernel), or None: the Python
+        loop, with the reason in loop_reason (master.kernel = "native" raises it)."""
+        from . import kernel
+        wanted = self.spec.master.kernel
+        self.loop, self.loop_reason = "python", ""
+        if wanted == "python":
+            self.loop_reason = "master.kernel = python"
+            return None
+        try:
+            reason = kernel.why_not(self)
+            native = None if reason else kernel.NativeLoop(self)
+        except kernel.KernelUnavailable as exc:
+            reason = str(exc)
+        if reason:
+            if wanted == "native":
+                raise SystemDescriptionError([f"master.kernel = native: the native kernel cannot run this "
+                                              f"system: {reason}"], self.spec.source)
+            self.loop_reason = reason
+            return None
+        self.loop = "native"
+        return native
+
+    def _run_native(self, native, progress) -> None:
+        """Steps in the kernel, many per call: up to the stop time, the Recorder's
+        room or the next progress report. Whatever it returns for is handled
+        by the same code as the Python loop's (kernel.c: what it has done then)."""
+        from . import kernel
+        h, every = self.h, self.recorder.every if self.recorder is not None else 0
+        while self.exit_reason is None and self.step_index < self.total_steps:
+            n0 = self.step_index
+            n1 = self.total_steps
+            if every:
+                n1 = min(n1, (n0 // every + native.room()) * every)
+            if progress is not None:
+                n1 = min(n1, (n0 // 1000 + 1) * 1000)
+            r = native.run(n0, n1)
+            if r.code == kernel.DONE:
+                self.step_index = n1
+                if self.step_index >= self.total_steps:
+                    self._end(ExitReason.COMPLETED, "")
+            else:
+                self.step_index = n = r.step  # steps before n are complete, recorded and checked
+                t = self.start_time + n * h
+                item = self._plan[r.item] if r.item >= 0 else None
+                if r.code == kernel.DIVERGE:
+                    self._finish_step(n, None)  # step n is complete: the Python check decides
+                elif r.code == kernel.ERROR:
+                    call = {"set": item.slot.inputs.set_call, "step": item.component.step_call,
+                            "get": item.slot.outputs.get_call}[r.call]
+                    try:
+                        item.component.check(r.status, call.name)
+                    except FmuError as exc:
+                        self._refused(exc, t + h)
+                        return
+                elif r.code == kernel.DISCARD:
+                    self._finish_step(n, self.algorithm._discarded(tuple(item), t))
+                else:  # kernel.TERMINATE
+                    comp = item.component
+                    self._finish_step(n, self.algorithm._terminated(comp, t, item.span, comp.last_successful_time,
+                                                                    "fmi3DoStep terminateSimulation"))
+            if progress is not None and self.exit_reason is None and self.step_index % 1000 == 0:
+                progress(self.step_index, self.total_steps)
+
+    def recorder_positions(self) -> np.ndarray | None:
+        """The bus index of each of the Recorder's columns (-1: an optional
+        variable its FMU does not have, recorded as NaN), or None when one is
+        read from its FMU (sim.reader's slow path)."""
+        absent = {str(e) for e in self.spec.record if e not in self.recorded}
+        idx = [self._bus_index.get(n) for n in self.recorder.names]
+        if not all(i is not None or n in absent for n, i in zip(self.recorder.names, idx)):
+            return None
+        return np.array([-1 if i is None else i for i in idx], dtype=np.int64)
 
     def table(self) -> pa.Table:
         """The recording: time (on the decimal grid), step and the recorded

@@ -52,6 +52,8 @@ SETTINGS = {
     "master.order": (NO_UNIT, "fixed Gauss-Seidel order as a JSON list (empty: derived from the connections)"),
     "master.divergence_limit": (NO_UNIT, "a run whose exchanged |value| exceeds it ends as diverged (a bound "
                                          "on every exchanged value, each in its own unit)"),
+    "master.kernel": (NO_UNIT, "the stepping loop asked for: auto, native or python (the same results; the "
+                               "loop that ran is the run's `loop`)"),
     "record.interval": ("s", "recording interval of the series"),
 }
 STEP_MULTIPLE = (NO_UNIT, "the component steps every this many base steps (an integer count)")

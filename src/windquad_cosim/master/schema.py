@@ -117,6 +117,7 @@ COMPONENT = Table({
 MASTER = Table({
     "step": NUMBER, "stop_time": NUMBER, "start_time": NUMBER, "algorithm": STRING, "extrapolation": STRING,
     "order": ListOf(STRING, "component names"), "divergence_limit": NUMBER,
+    "kernel": STRING,
 })
 
 _EXPERIMENT_ONLY = ("belongs to an experiment, which `windquad run-campaign` runs (or `windquad simulate "

@@ -24,6 +24,7 @@ from .schema import SYSTEM, Table, schema_problems
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")
+KERNELS = ("auto", "native", "python")
 NOT_INHERITED = ("design", "campaign", "report")  # an experiment's design belongs to the file that states it
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.([^\s]+)\s*->\s*([A-Za-z_]\w*)\.([^\s]+)\s*$")
 
@@ -74,6 +75,7 @@ class MasterSettings:
     extrapolation: str = "zoh"
     order: list[str] = field(default_factory=list)  # fixed Gauss-Seidel order; derived when empty
     divergence_limit: float = 1e6
+    kernel: str = "auto"  # the stepping loop: "native" (master/kernel), "python", "auto" (native when it can)
 
 
 @dataclass
@@ -237,6 +239,8 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
         problems.append(f"master.algorithm must be one of {ALGORITHMS}, got {master.algorithm!r}")
     if master.extrapolation not in EXTRAPOLATIONS:
         problems.append(f"master.extrapolation must be one of {EXTRAPOLATIONS}, got {master.extrapolation!r}")
+    if master.kernel not in KERNELS:
+        problems.append(f"master.kernel must be one of {KERNELS}, got {master.kernel!r}")
     record = data.get("record", {})
     endpoints = []
     for text in record.get("variables", []):
