@@ -3,7 +3,8 @@
 Master and naive fmpy loop make the same floating-point operations in the
 same order: they must agree bit for bit. libcosim computes the communication
 points as integer nanoseconds / 1e9 where the master computes n * h, which
-can differ in the last bit; so it is compared with a tolerance."""
+can differ in the last bit; so it is compared with a tolerance, as is ecos,
+which adds up its time. The native kernel must equal the Python master exactly."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 from .scenario import STATE, Timing
 
 LIBCOSIM_ATOL = 1e-9  # m (or rad, rad/s)
+ECOS_ATOL = 1e-9  # ecos adds up its time: the wind change is reached within a relative 1e-9
 
 
 @dataclass
@@ -37,7 +39,13 @@ def compare(a: Timing, b: Timing, tolerance: float, names=("plant.x", "plant.y")
 def checks(results: dict[str, Timing]) -> list[Check]:
     """Gauss-Seidel master against the naive loop (exact), Jacobi master against libcosim."""
     out = [compare(results["master-gauss-seidel"], results["naive-fmpy"], 0.0, STATE)]
+    for alg in ("gauss-seidel", "jacobi"):
+        if f"native-{alg}" in results:
+            out.append(compare(results[f"master-{alg}"], results[f"native-{alg}"], 0.0, STATE))
     for name in ("libcosim+observer", "libcosim+observer-pinned"):
         if name in results:
             out.append(compare(results["master-jacobi"], results[name], LIBCOSIM_ATOL))
+    for name in ("ecos", "ecos-pinned"):
+        if name in results:
+            out.append(compare(results["master-jacobi"], results[name], ECOS_ATOL))
     return out

@@ -2,7 +2,10 @@
 
   master-gauss-seidel / master-jacobi
       windquad_cosim.master.execution.Simulation: Simulation.run() after an untimed
-      Simulation.initialize().
+      Simulation.initialize(), the Python loop (master.kernel = "python").
+  native-gauss-seidel / native-jacobi
+      the same with the native kernel (master.kernel = "native", master/kernel):
+      the same plan and results, the stepping loop in C.
   floor-gauss-seidel / floor-jacobi
       exactly the master's C calls (fmi2SetReal on each component's input
       port, fmi2DoStep, fmi2GetReal on its output port: the same C functions
@@ -22,6 +25,7 @@ read once after the loop."""
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import time
 
@@ -34,8 +38,11 @@ def _state_of(sim: Simulation) -> dict[str, float]:
     return {name: float(sim.get(name)) for name in STATE}
 
 
-def run_master(spec: SystemSpec) -> Timing:
-    """Simulation.run() on an initialised Simulation, nothing recorded."""
+def run_master(spec: SystemSpec, kernel: str = "python") -> Timing:
+    """Simulation.run() on an initialised Simulation, nothing recorded, in
+    the Python loop or the native kernel."""
+    spec = copy.deepcopy(spec)
+    spec.master.kernel = kernel
     with Simulation(spec, record=False) as sim:
         sim.initialize()
         t0 = time.perf_counter()
@@ -43,7 +50,10 @@ def run_master(spec: SystemSpec) -> Timing:
         seconds = time.perf_counter() - t0
         if sim.step_index != steps_of(spec):
             raise RuntimeError(f"master stopped after {sim.step_index} steps: {sim.exit_reason} {sim.exit_message}")
-        return Timing(f"master-{spec.master.algorithm}", seconds, sim.step_index, _state_of(sim))
+        if sim.loop != kernel:
+            raise RuntimeError(f"the {kernel} loop was asked for, the {sim.loop} loop ran: {sim.loop_reason}")
+        prefix = "native" if kernel == "native" else "master"
+        return Timing(f"{prefix}-{spec.master.algorithm}", seconds, sim.step_index, _state_of(sim))
 
 
 def floor_plan(sim: Simulation) -> list[tuple]:

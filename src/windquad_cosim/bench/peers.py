@@ -20,6 +20,13 @@
       master-jacobi, to a tolerance, as it computes the communication points
       in integer nanoseconds where the master computes start + n*h.
 
+  ecos / ecos-pinned
+      ecospy's EcosSimulation over an SSP of the same system (master/ssp_write),
+      its parameter set "initialValues", fixed step; init() and the first step
+      untimed, step(n - 1) timed; unpinned and with the process bound to one
+      CPU (ecos, too, runs its slaves on a thread pool). ecos adds up its time,
+      so it is compared with master-jacobi to a tolerance.
+
 libcosim is used through libcosimpy's public modules only (CosimExecution,
 CosimSlave, CosimObserver, CosimLogging)."""
 
@@ -224,3 +231,58 @@ def _run_libcosim(spec: SystemSpec, observe: bool) -> Timing:
         values = observer.last_real_values(index["plant"], [plant[v].valueReference for v in names])
         state = {f"plant.{v}": float(x) for v, x in zip(names, values)}
     return Timing("libcosim" + ("+observer" if observe else ""), seconds, n_steps - 1, state)
+
+
+# -- ecos -------------------------------------------------------------------------
+def ecos_missing() -> str | None:
+    """Why ecos cannot run here (None: it can)."""
+    try:
+        import ecospy  # noqa: F401  (loads libecosc.so, which links libtbb.so.12)
+    except ImportError as exc:
+        return f"ecospy is not installed ({exc})"
+    except OSError as exc:
+        return f"ecospy's library cannot be loaded: {exc} (Debian: apt-get install libtbb12)"
+    return None
+
+
+def ecos_version() -> str:
+    from importlib.metadata import version
+
+    return f"ecospy {version('ecospy')}"
+
+
+def run_ecos(spec: SystemSpec, pin: bool = False) -> Timing:
+    """ecos over an SSP export of the spec; with pin, bound to one CPU (Linux)."""
+    if not pin:
+        return _run_ecos(spec)
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(allowed)})
+    try:
+        result = _run_ecos(spec)
+    finally:
+        os.sched_setaffinity(0, allowed)
+    result.name += "-pinned"
+    return result
+
+
+def _run_ecos(spec: SystemSpec) -> Timing:
+    from ecospy import EcosSimulation
+
+    from ..master.ssp_write import write_ssp
+
+    m = spec.master
+    n_steps = steps_of(spec)
+    tmp = tempfile.mkdtemp(prefix="windquad-bench-ecos-")
+    try:
+        ssp = write_ssp(spec, os.path.join(tmp, "system.ssp"))
+        with EcosSimulation(ssp_path=str(ssp), step_size=float(m.step)) as sim:
+            sim.init(parameter_set="initialValues")
+            sim.step(1)  # the first step, untimed
+            t0 = time.perf_counter()
+            sim.step(n_steps - 1)
+            seconds = time.perf_counter() - t0
+            state = {name: float(sim.get_real(name.replace(".", "::", 1))) for name in STATE}
+            sim.terminate()
+        return Timing("ecos", seconds, n_steps - 1, state)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..paths import project_root
 from .agreement import checks
-from .peers import libcosim_version
+from .peers import ecos_version, libcosim_version
 from .scenario import Timing
 
 DEFAULT_OUT = "BENCHMARKS.md"  # in the project
@@ -51,6 +51,17 @@ def machine() -> dict[str, str]:
         info["libcosim"] = libcosim_version()
     except Exception as exc:  # libcosimpy not installed
         info["libcosim"] = f"not available ({type(exc).__name__})"
+    try:
+        info["ecos"] = ecos_version()
+    except Exception as exc:  # ecospy not installed
+        info["ecos"] = f"ecos not available ({type(exc).__name__})"
+    from ..master.kernel import compiler
+    cc = compiler()
+    try:
+        import subprocess
+        info["cc"] = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    except (TypeError, OSError, IndexError):
+        info["cc"] = "none"
     return info
 
 
@@ -93,17 +104,23 @@ METHOD = (
     "unpinned, its time depends on where the scheduler puts those threads (cross-CPU wake-ups), so "
     "it is also measured with the process bound to one CPU. It computes the communication points in "
     "integer nanoseconds where the master uses start + n*h, so it is compared with the Jacobi master "
-    "to a tolerance.")
+    "to a tolerance. Native kernel: the same Simulation with `master.kernel = native` (master/kernel/kernel.c: "
+    "the plan's C calls made from C, many steps per call); its final state must equal the Python master's "
+    "exactly. ecos: ecospy over an SSP export of the same system (parameter set initialValues), init and the "
+    "first step untimed, then `step(n - 1)` timed; unpinned and pinned to one CPU like libcosim; it adds up "
+    "its time, so it is compared with the Jacobi master to a tolerance.")
 
 
 def _facts(args, argv: list[str], n: int) -> list[str]:
     """The section's heading and its table of what was run where."""
     info = machine()
-    return [BEGIN, "## Master vs naive fmpy loop vs libcosim (`windquad_cosim.bench`)", "",
+    return [BEGIN, "## Master (native kernel and Python loop) vs naive fmpy loop vs libcosim vs ecos "
+            "(`windquad_cosim.bench`)", "",
             "| | |", "|---|---|",
             f"| date | {_dt.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')} |",
             f"| machine | {info['machine']}; load average {args.load[0]:.2f} before, {args.load[1]:.2f} after |",
-            f"| software | Python {info['python']}, fmpy {info['fmpy']}, numpy {info['numpy']}, {info['libcosim']} |",
+            f"| software | Python {info['python']}, fmpy {info['fmpy']}, numpy {info['numpy']}, {info['libcosim']}, "
+            f"{info['ecos']}, C compiler {info['cc']} |",
             f"| revision | {revision()} |",
             f"| command | `{command_line(argv)}` |",
             f"| scenario | {Path(args.system).name}, the project's FMI 2.0 FMUs, {args.stop_time:g} s at a "
@@ -127,6 +144,9 @@ def _loops(timings: dict[str, list[Timing]], final: dict[str, Timing], b: dict[s
             v, rest = final[name].us_per_step, "(1 run) |"
         return f"| {label} | {v:.2f} | {rest} | {v / gs:.2f} | {v / jac:.2f} |"
 
+    for alg, label in (("gauss-seidel", "Gauss-Seidel"), ("jacobi", "Jacobi")):
+        if f"native-{alg}" in timings:
+            lines.append(row(f"project master, {label}, native kernel (`master.kernel = native`)", f"native-{alg}"))
     lines += [row("project master, Gauss-Seidel (`Simulation.run`)", "master-gauss-seidel"),
               row("project master, Jacobi (`Simulation.run`)", "master-jacobi"),
               row("naive fmpy loop: `FMU2Slave.getReal`/`setReal` per connection, `doStep`; GS order",
@@ -139,6 +159,10 @@ def _loops(timings: dict[str, list[Timing]], final: dict[str, Timing], b: dict[s
         if "libcosim+observer-pinned" in final:
             lines.append(row("libcosim fixed step + last-value observer, pinned to one CPU",
                              "libcosim+observer-pinned"))
+    if "ecos" in timings:
+        lines.append(row("ecos fixed step (SSP export), no observer", "ecos"))
+        if "ecos-pinned" in timings:
+            lines.append(row("ecos fixed step, process pinned to one CPU", "ecos-pinned"))
     lines += ["", f"- naive fmpy / master Gauss-Seidel = **{b['naive-fmpy'] / gs:.2f}x** (target: at least 2x)"]
     if "libcosim" in timings:
         lines.append(f"- libcosim / master Jacobi = **{b['libcosim'] / jac:.2f}x** best against best, "
@@ -146,6 +170,17 @@ def _loops(timings: dict[str, list[Timing]], final: dict[str, Timing], b: dict[s
                      "median (target: > 1; both exchange Jacobi-like)")
         if "libcosim-pinned" in timings:
             lines.append(f"- libcosim pinned to one CPU / master Jacobi = **{b['libcosim-pinned'] / jac:.2f}x**")
+    nat = b.get("native-jacobi")
+    if nat is not None:
+        lines.append(f"- native kernel Jacobi / Python master Jacobi = **{nat / jac:.2f}x**; "
+                     f"Gauss-Seidel {b['native-gauss-seidel'] / gs:.2f}x")
+        if "ecos" in timings:
+            lines.append(f"- native kernel Jacobi / ecos unpinned = **{nat / b['ecos']:.3f}x** (target: <= 0.25x)")
+        if "ecos-pinned" in timings:
+            lines.append(f"- native kernel Jacobi / ecos pinned = **{nat / b['ecos-pinned']:.3f}x** "
+                         "(target: <= 0.5x)")
+        if "libcosim-pinned" in timings:
+            lines.append(f"- native kernel Jacobi / libcosim pinned = **{nat / b['libcosim-pinned']:.3f}x**")
     return lines
 
 
@@ -166,6 +201,10 @@ def _breakdown(b: dict[str, float]) -> list[str]:
             f"| - of which the ctypes calls themselves (the same 10 calls as fmi2GetReal with nvr = 0) | "
             f"{pct(cc, gs)} | |",
             f"| - of which the FMUs' own work (floor - call cost) | {pct(fg - cc, gs)} | |",
+            *([f"| native kernel, total: the same calls from C (no ctypes cost) plus its own loop; the "
+               f"real floor of any master (floor - call cost overstates the FMUs' work: an nvr = 0 call "
+               f"through ctypes costs less than one with values) | "
+               f"{b['native-gauss-seidel']:.2f} | {b['native-jacobi']:.2f} |"] if "native-jacobi" in b else []),
             f"| master overhead = total - floor: moving values (numpy), status checks, divergence check, "
             f"observers, the Python loop | {pct(gs - fg, gs)} | {pct(jac - fj, jac)} |"]
 

@@ -12,9 +12,9 @@ loop runs --repeat times, interleaved, and the best, median and worst are
 reported, with ratios best against best. Microseconds per communication step,
 stepping loop only.
 
-The loops: the project's master and its floor (master.py), a naive fmpy loop
-and libcosim (peers.py); their final states are compared (agreement.py) and
-the section of BENCHMARKS.md is written (report.py). Then the campaign
+The loops: the project's master, in its native kernel and its Python loop, and
+its floor (master.py), a naive fmpy loop, libcosim and ecos (peers.py); their
+final states are compared (agreement.py) and the section of BENCHMARKS.md is written (report.py). Then the campaign
 throughput (campaign.py).
 """
 
@@ -28,14 +28,14 @@ from pathlib import Path
 from ..paths import project_root
 from .agreement import checks
 from .master import micro_profile, profile_master, run_call_cost, run_floor, run_master
-from .peers import have_libcosim, run_libcosim, run_naive
+from .peers import ecos_missing, have_libcosim, run_ecos, run_libcosim, run_naive
 from .report import DEFAULT_OUT, command_line, report, write_section
 from .scenario import DEFAULT_SYSTEM, Timing, make_spec, steps_of
 
 
 # -- the whole benchmark ------------------------------------------------------------
 def measure(system: Path | str | None = None, stop_time: float = 60.0, step: float = 1e-3, repeat: int = 3,
-            libcosim: bool = True, warmup: bool = True,
+            libcosim: bool = True, warmup: bool = True, ecos: bool = True,
             progress=None) -> tuple[dict[str, list[Timing]], dict[str, Timing]]:
     """Every loop `repeat` times, interleaved (after one short untimed pass
     of each when warmup). Returns (all timings by loop, the last result of
@@ -43,7 +43,9 @@ def measure(system: Path | str | None = None, stop_time: float = 60.0, step: flo
     def loops(stop: float) -> list[tuple[str, object]]:
         gs = make_spec(system, stop, step, "gauss-seidel")
         jac = make_spec(system, stop, step, "jacobi")
-        out = [("master-gauss-seidel", lambda: run_master(gs)), ("floor-gauss-seidel", lambda: run_floor(gs)),
+        out = [("native-gauss-seidel", lambda: run_master(gs, "native")),
+               ("native-jacobi", lambda: run_master(jac, "native")),
+               ("master-gauss-seidel", lambda: run_master(gs)), ("floor-gauss-seidel", lambda: run_floor(gs)),
                ("master-jacobi", lambda: run_master(jac)), ("floor-jacobi", lambda: run_floor(jac)),
                ("call-cost", lambda: run_call_cost(gs)),
                ("naive-fmpy", lambda: run_naive(gs))]
@@ -51,6 +53,10 @@ def measure(system: Path | str | None = None, stop_time: float = 60.0, step: flo
             out.append(("libcosim", lambda: run_libcosim(jac)))
             if hasattr(os, "sched_setaffinity"):
                 out.append(("libcosim-pinned", lambda: run_libcosim(jac, pin=True)))
+        if ecos:
+            out.append(("ecos", lambda: run_ecos(jac)))
+            if hasattr(os, "sched_setaffinity"):
+                out.append(("ecos-pinned", lambda: run_ecos(jac, pin=True)))
         return out
 
     if warmup:  # first calls into numpy, ctypes and the FMUs in a process run slow
@@ -87,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(project_root() / DEFAULT_OUT),
                    help="markdown file whose bench:master section is (re)written; '-' for none")
     p.add_argument("--no-libcosim", action="store_true", help="skip libcosim")
+    p.add_argument("--no-ecos", action="store_true", help="skip ecos")
     p.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput benchmark")
     p.add_argument("--profile", action="store_true",
                    help="also print a cProfile of the Gauss-Seidel master (a separate run, not timed)")
@@ -94,8 +101,11 @@ def main(argv: list[str] | None = None) -> int:
     use_libcosim = not args.no_libcosim and have_libcosim()
     if not args.no_libcosim and not use_libcosim:
         print("libcosimpy is not installed: libcosim skipped", file=sys.stderr)
+    use_ecos = not args.no_ecos and ecos_missing() is None
+    if not args.no_ecos and not use_ecos:
+        print(f"ecos skipped: {ecos_missing()}", file=sys.stderr)
     load_before = os.getloadavg()[0]
-    timings, final = measure(args.system, args.stop_time, args.step, args.repeat, use_libcosim,
+    timings, final = measure(args.system, args.stop_time, args.step, args.repeat, use_libcosim, ecos=use_ecos,
                              progress=lambda s: print(f"  {s}", file=sys.stderr, flush=True))
     args.load = (load_before, os.getloadavg()[0])
     section = report(timings, final, args, argv)
