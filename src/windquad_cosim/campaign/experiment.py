@@ -23,6 +23,7 @@ import difflib
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ from .folder import check_name
 from .metrics import MetricSettings
 
 METHODS = ("grid", "zip", "random", "lhs", "sobol")
+MAX_RUNS = 10_000_000  # a design beyond this is a typo, not a campaign: refused before anything is allocated
 
 # The tables an experiment adds to a system file (master/schema.py declares the system's).
 EXPERIMENT = SYSTEM.extended(
@@ -130,11 +132,17 @@ def _samples(method: str, ranges: dict[str, list], n: int, seed: int, problems: 
                                                           for v in r)):
             problems.append(f"design.ranges.{key} must be [low, high] numbers, got {r!r}")
             return []
+        if not all(math.isfinite(v) for v in r):
+            problems.append(f"design.ranges.{key} = {r}: low and high must be finite numbers")
+            return []
         if r[0] > r[1]:
             problems.append(f"design.ranges.{key} = {r}: low {r[0]} is greater than high {r[1]}")
             return []
         lows.append(float(r[0]))
         highs.append(float(r[1]))
+    if isinstance(n, int) and not isinstance(n, bool) and n > MAX_RUNS:
+        problems.append(f"design.samples = {n}: at most {MAX_RUNS:,} runs in one campaign")
+        return []
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         problems.append(f"design.samples must be a positive integer for method '{method}', got {n!r}")
         return []
@@ -194,6 +202,10 @@ def expand_design(design: dict, problems: list[str]) -> tuple[list[dict], list[s
                     problems.append(f"design.values.\"{key}\" must list [{', '.join(names)}] value lists")
                     return [], []
                 groups.append([dict(zip(names, v if len(names) > 1 else [v])) for v in values[key]])
+            if math.prod(len(g) for g in groups) > MAX_RUNS:
+                problems.append(f"the grid crosses {' x '.join(str(len(g)) for g in groups)} values: more than "
+                                f"{MAX_RUNS:,} runs in one campaign")
+                return [], []
             points = [{k: v for part in combo for k, v in part.items()} for combo in itertools.product(*groups)]
             return points, [n for key in keys for n in key.split("+")]
         else:

@@ -33,8 +33,13 @@ def check_name(name: str, source: str = "") -> str:
 
 
 def campaign_folder(out_dir: Path | str, name: str) -> Path:
-    """results/<name>, absolute (Dask workers may run elsewhere)."""
-    return Path(out_dir).resolve() / check_name(name)
+    """results/<name>, absolute (Dask workers may run elsewhere); never a link, which would
+    take every write and delete elsewhere."""
+    folder = Path(out_dir).resolve() / check_name(name)
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        what = "a link" if folder.is_symlink() else "not a folder"
+        raise CampaignError(f"{folder} is {what}: a campaign's results folder must be a plain folder")
+    return folder
 
 
 def inside(target: Path, root: Path) -> bool:
@@ -72,6 +77,7 @@ def remove(target: Path, root: Path) -> None:
 def move(source: Path, target: Path, root: Path) -> None:
     """Move a file within the results folder root."""
     _guard(source, root)
+    _guard(target, root)  # before any folder is made: a link on the way must not get one
     target.parent.mkdir(parents=True, exist_ok=True)
     _guard(target, root)
     source.replace(target)

@@ -139,6 +139,23 @@ def series_differences(new: pa.Table, stored: pa.Table) -> list[str]:
     return out
 
 
+def _check_target(results_dir: Path, target: Path, run_id: str) -> None:
+    """A rerun writes outside the campaign's results, or into its reruns/ folder, never over
+    what the campaign wrote (its series, runs.parquet, the journal), and never through a link."""
+    folder = results_dir.resolve()
+    reruns = results_dir / "reruns"
+    if reruns.is_symlink():
+        raise CampaignError(f"{reruns} is a link; a rerun writes into the results folder only: remove the link")
+    where = target.parent.resolve() / target.name
+    try:
+        inside = where.relative_to(folder)
+    except ValueError:
+        return  # the user's own file elsewhere
+    if inside.parts[:1] != ("reruns",) or len(inside.parts) != 2:
+        raise CampaignError(f"{target} is inside the results folder {results_dir}: a rerun never writes over what "
+                            f"the campaign wrote (run {run_id}); write to {reruns}/ or outside the folder")
+
+
 def rerun(results_dir: Path | str, run_id: str, out: Path | str | None = None) -> RerunResult:
     """Run one stored run again (see the module docstring) into `out` (a file, or
     a folder that gets <run_id>.parquet; default: default_rerun_path), never over
@@ -154,9 +171,7 @@ def rerun(results_dir: Path | str, run_id: str, out: Path | str | None = None) -
         target = Path(out)
         if target.is_dir() or str(out).endswith(("/", "\\")):
             target = target / f"{run_id}.parquet"
-    if stored is not None and target.resolve() == stored.resolve():
-        raise CampaignError(f"{target} is the stored series of run {run_id}: a rerun never overwrites it; "
-                            "name another file")
+    _check_target(results_dir, target, run_id)
     system, entry = _system_of(results_dir, run_id, stored)
     source = f"{results_dir} run {run_id}"
     spec = parse_system(system, source)

@@ -13,11 +13,21 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)  # reading it means setting it: done once, at import, before any thread
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
+
+
 def _temp_beside(path: Path) -> Path:
     """A temporary name in a hidden sibling folder, so datasets never see it."""
     tmp_dir = path.parent.parent / ".tmp" if path.parent.name == "timeseries" else path.parent / ".tmp"
     tmp_dir.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
+    os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; a result file gets the mode any file would
     os.close(fd)
     return Path(name)
 

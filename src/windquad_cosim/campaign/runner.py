@@ -39,7 +39,7 @@ from ..master.provenance import effective_values, package_versions, setting_valu
 from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
-from .folder import FolderLock, campaign_folder, move, remove
+from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_run
@@ -297,11 +297,16 @@ def write_manifest(exp: Experiment, directory: Path, options: CampaignOptions, s
 
 
 FRESH_DELETES = ("runs", "timeseries", ".tmp", "runs.parquet", "manifest.json", "report.md", "report.html",
-                 "report_files", "reruns")
+                 "report_files")  # reruns/ and stale/ are the user's: kept
 
 
 def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict[str, dict]:
     if options.fresh:
+        others = [p.name for p in directory.iterdir() if p.name != LOCK_NAME]
+        if others and not (directory / "manifest.json").is_file():
+            raise CampaignError(f"{directory} holds files ({', '.join(sorted(others)[:5])}) but no manifest.json: "
+                                "it is not a campaign's results folder, and --fresh deletes nothing there; "
+                                "choose another --out-dir or campaign name")
         for name in FRESH_DELETES:
             remove(directory / name, directory)
     (directory / "runs").mkdir(parents=True, exist_ok=True)
@@ -309,6 +314,7 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
     for leftovers in (directory / ".tmp", directory / "runs" / ".tmp"):  # of a killed write
         remove(leftovers, directory)
     journal = read_journal(directory)
+    _drop_lost_series(directory, journal)
     current = {r.run_id for r in exp.runs}
     stale = [p for p in [*(directory / "runs").glob("*.json"), *(directory / "timeseries").glob("*.parquet")]
              if p.stem not in current]
@@ -322,6 +328,29 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
         journal = {k: v for k, v in journal.items() if v.get("status") == ExitReason.COMPLETED.value}
     _refresh_metrics(exp, directory, journal)
     return journal
+
+
+def _drop_lost_series(directory: Path, journal: dict[str, dict]) -> None:
+    """A finished run whose series file is missing or damaged is not done: it runs again."""
+    import pyarrow.parquet as pq
+
+    from .worker import MEASURED
+
+    lost = []
+    for run_id, entry in list(journal.items()):
+        if not entry.get("series", entry.get("status") in MEASURED):
+            continue
+        series = directory / "timeseries" / f"{run_id}.parquet"
+        try:
+            pq.read_metadata(series)
+        except (OSError, ValueError, pa.ArrowException):
+            lost.append(run_id)
+            journal.pop(run_id)
+            remove(series, directory)
+            remove(directory / "runs" / f"{run_id}.json", directory)
+    if lost:
+        print(f"{directory.name}: {len(lost)} finished runs lost or damaged their series and run again: "
+              f"{', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}", file=sys.stderr)
 
 
 def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict]) -> None:

@@ -126,6 +126,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
             out.update(run_metrics(spec, table.to_pandas(), task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2
+        out["series"] = True  # the journal entry promises a readable series file
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
@@ -155,6 +156,10 @@ def _child_main(conn, scratch: str, parent: int, memory_limit: int | None = None
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the campaign's to handle
     tempfile.tempdir = scratch  # extracted FMUs go where the supervisor removes them, crash or not
     pool = InstancePool()
+    started = _vm_size(os.getpid())
+    if memory_limit and started and memory_limit < started + WORKER_HEADROOM:
+        conn.send(("too small", started))  # every run would fail to load its FMUs, blaming them
+        return
     _limit_memory(memory_limit)  # after the imports: they are the worker's, not the run's
     conn.send("ready")  # the imports are done: a run's timeout starts with the run
     try:
@@ -193,6 +198,11 @@ def _vm_size(pid: int) -> int:
 
 
 STARTUP_TIMEOUT = 120.0  # s
+WORKER_HEADROOM = 256 << 20  # address space a run needs beyond the started worker to load its FMUs
+
+
+class MemoryLimitTooSmall(RuntimeError):
+    """--run-memory leaves a worker no room to load a run's FMUs."""
 
 
 class Supervisor:
@@ -215,7 +225,13 @@ class Supervisor:
         self._conn = parent
         self.started += 1
         # starting Python and importing numpy, pyarrow and fmpy is not the run's time
-        if not (parent.poll(STARTUP_TIMEOUT) and parent.recv() == "ready"):
+        answer = parent.recv() if parent.poll(STARTUP_TIMEOUT) else None
+        if isinstance(answer, tuple) and answer[0] == "too small":
+            raise MemoryLimitTooSmall(f"the memory limit of {_mib(self.memory_limit)} (--run-memory) is below what "
+                                      f"a worker needs: {_mib(answer[1])} once started, plus "
+                                      f"{_mib(WORKER_HEADROOM)} to load FMUs; give at least "
+                                      f"{_mib(answer[1] + WORKER_HEADROOM)}")
+        if answer != "ready":
             raise RuntimeError(f"a worker process did not start within {STARTUP_TIMEOUT} s")
 
     def _dead(self, status: ExitReason, message: str, task: RunTask) -> dict:
@@ -226,6 +242,8 @@ class Supervisor:
         if self._proc is None or not self._proc.is_alive():
             try:
                 self._start()
+            except MemoryLimitTooSmall as exc:
+                return self._dead(ExitReason.OUT_OF_MEMORY, str(exc), task)
             except (RuntimeError, EOFError, OSError) as exc:
                 return self._dead(ExitReason.CRASHED, f"the worker process could not start: {exc}", task)
         t0 = time.monotonic()

@@ -63,6 +63,9 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         table, reason, message = run_located(_run, spec)
     except ProcessCrashed as exc:
         raise click.ClickException(f"{spec.source}: {exc}") from None
+    except KeyboardInterrupt:
+        click.echo("\ninterrupted: nothing was written", err=True)
+        raise click.exceptions.Exit(ExitCode.INTERRUPTED) from None
     wall = time.perf_counter() - t0
     if out:  # the recording's provenance, plus what this command line changed
         meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
@@ -74,7 +77,8 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     m = compute_metrics(table.to_pandas()) if reason.ok else {"final_pos_error": math.nan}
     said = f"{reason.value}: {message}" if message else reason.value  # the status once, then why
     click.echo(f"{spec.name}: {said}")
-    click.echo(f"  simulated {table['time'][-1].as_py() if table.num_rows else 0:g} s in {wall:.3f} s wall "
+    span = table['time'][-1].as_py() - spec.master.start_time if table.num_rows else 0.0
+    click.echo(f"  simulated {span:g} s in {wall:.3f} s wall "
                f"({spec.master.algorithm}, step {spec.master.step:g} s)")
     if not math.isnan(m["final_pos_error"]):
         click.echo(f"  tracking error: final {number(m['final_pos_error'])} m, RMS {number(m['rms_pos_error'])} m, "

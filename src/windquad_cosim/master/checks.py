@@ -19,6 +19,11 @@ from .system import ALGORITHMS, EXTRAPOLATIONS, KERNELS, SystemSpec
 _ELEMENT = re.compile(r"^(.*)\[(\d+)\]$")
 
 
+def with_article(word: str) -> str:
+    """The word with its article: 'an input', 'a local'."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
 def split_element(variable: str) -> tuple[str, int | None]:
     """'u[2]' -> ('u', 2): one element of an array (flat, row-major index); 'u' -> ('u', None)."""
     m = _ELEMENT.match(variable)
@@ -290,9 +295,11 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
         for k in keys:
             driven.setdefault(k, str(conn.source))
         if src.causality != "output":
-            problems.append(f"connection {conn}: the source {conn.source} is an {src.causality}, not an output")
+            problems.append(f"connection {conn}: the source {conn.source} is {with_article(src.causality)}, "
+                            "not an output")
         if dst.causality != "input":
-            problems.append(f"connection {conn}: the target {conn.target} is an {dst.causality}, not an input"
+            problems.append(f"connection {conn}: the target {conn.target} is {with_article(dst.causality)}, "
+                            "not an input"
                             + (" (output-to-output)" if dst.causality == "output" else ""))
         st = _type_of(src, fmus[conn.source.component].md.fmiVersion)
         dt = _type_of(dst, fmus[conn.target.component].md.fmiVersion)
@@ -309,7 +316,24 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
             problems.append(f"connection {conn}: {finding[1]}")
         elif finding and warnings is not None:
             warnings.append(f"connection {conn}: {finding[1]}")
+    _check_aliased_inputs(spec, fmus, driven, problems)
     return driven
+
+
+def _check_aliased_inputs(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
+    """Two inputs of one FMU that share a value reference are one memory cell: driven (or set)
+    separately, one value would silently overwrite the other."""
+    for name, fmu in fmus.items():
+        given = spec.components[name].parameters
+        cells: dict[tuple[str, int], list[str]] = {}
+        for var in fmu.md.modelVariables:
+            if var.causality == "input" and ((name, var.name) in driven or var.name in given):
+                cells.setdefault((var.type, var.valueReference), []).append(var.name)
+        for (vtype, vr), names in cells.items():
+            if len(names) > 1:
+                problems.append(f"component '{name}': inputs {', '.join(names)} share value reference {vr} "
+                                f"({vtype}) in {fmu.path.name}, so they are one value: they cannot be given "
+                                "different values (a faulty modelDescription.xml)")
 
 
 def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:

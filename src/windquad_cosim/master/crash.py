@@ -67,6 +67,8 @@ def _child(conn, function: Callable[..., Any], args: tuple, marker: CallMarker |
     active = marker
     try:
         result = ("ok", function(*args))
+    except KeyboardInterrupt:
+        os._exit(130)  # the parent was interrupted too and says so
     except WindquadError as exc:
         result = ("windquad", f"{exc}")
     except BaseException as exc:  # a bug: its traceback goes to the parent
@@ -89,6 +91,10 @@ def run_isolated(function: Callable[..., Any], *args: Any, locate: bool = False)
     child.close()
     try:
         kind, value = parent.recv()
+    except KeyboardInterrupt:
+        proc.kill()
+        proc.join()
+        raise
     except EOFError:
         proc.join()
         code = proc.exitcode

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..errors import SystemDescriptionError
 from ..paths import project_root
-from .checks import unit_finding
+from .checks import unit_finding, with_article
 from .component import REAL_TYPES, refusal_of, unpack
 from .system import parse_system, read_toml
 
@@ -90,7 +90,8 @@ def interface_findings(fmu_path: Path | str, role: str = "controller",
                 problems.append(f"missing {kind} {req.causality} '{req.name}' [{req.unit}]{hint}")
             continue
         if v.causality != req.causality:
-            problems.append(f"'{req.name}' is an {v.causality}; the {role} contract needs an {req.causality}")
+            problems.append(f"'{req.name}' is {with_article(v.causality)}; "
+                            f"the {role} contract needs {with_article(req.causality)}")
         if v.type not in REAL_TYPES:
             problems.append(f"'{req.name}' is {v.type}; the {role} contract needs Real (Float64)")
         finding = unit_finding(f"'{req.name}'", v.unit, f"the {role} contract", req.unit)
@@ -98,6 +99,13 @@ def interface_findings(fmu_path: Path | str, role: str = "controller",
             problems.append(f"'{req.name}' has unit {v.unit!r}; the {role} contract needs {req.unit!r}")
         elif finding:
             warnings.append(finding[1])
+    cells: dict[tuple[str, int], list[str]] = {}
+    for req in contract(role, wiring):
+        v = have.get(req.name)
+        if v is not None and v.causality == "input":
+            cells.setdefault((v.type, v.valueReference), []).append(req.name)
+    problems += [f"inputs {', '.join(n)} share value reference {vr}: they are one value and cannot be driven apart"
+                 for (_, vr), n in cells.items() if len(n) > 1]
     continuous = [r.name for r in contract(role, wiring) if r.causality == "output" and r.name in have
                   and have[r.name].variability == "continuous"]
     if continuous and _sampled_in(role, wiring):

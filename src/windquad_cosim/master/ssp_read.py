@@ -43,6 +43,7 @@ from lxml import etree
 from ..errors import SystemDescriptionError
 from ..scratch import make_scratch
 from .archive import check_zip
+from .checks import with_article
 from .component import REAL_TYPES, unpack
 from .ssp_xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
 
@@ -104,6 +105,10 @@ def ssd_location(path: Path | str) -> tuple[Path, Path]:
     return folder / SSD_NAME, folder
 
 
+MASTER_ATTRIBUTES = {"step", "algorithm", "extrapolation", "divergenceLimit", "recordInterval"}
+MASTER_ELEMENTS = {"Order", "StepMultiple", "Sampled", "Record"}
+
+
 class _Reader:
     def __init__(self, path: Path):
         self.path = path
@@ -127,6 +132,20 @@ class _Reader:
             self.problems.append(f"{where}: source '{source}' points outside the archive")
             return None
         return (self.base / text).resolve()
+
+    def _strict(self, master, where: str) -> None:
+        """Our own annotation is read whole: an attribute or element it does not define is refused."""
+        unknown = sorted(set(master.attrib) - MASTER_ATTRIBUTES)
+        if unknown:
+            self.problems.append(f"{where}: unknown attributes {', '.join(unknown)} of wq:Master "
+                                 f"(known: {', '.join(sorted(MASTER_ATTRIBUTES))})")
+        for child in master:
+            if isinstance(child.tag, str) and self.local(child) not in MASTER_ELEMENTS:
+                self.problems.append(f"{where}: unknown element wq:{self.local(child)} in wq:Master "
+                                     f"(known: {', '.join(sorted(MASTER_ELEMENTS))})")
+            elif isinstance(child.tag, str) and self.local(child) == "Order" and child.text and child.text.strip():
+                self.problems.append(f"{where}: wq:Order lists wq:Element children, not text "
+                                     f"({child.text.strip()!r})")
 
     @staticmethod
     def local(element) -> str:
@@ -206,7 +225,7 @@ class _Reader:
         connectors: dict[str, dict] = {}
         for element in system.findall("ssd:Elements/*", NS):
             kind = self.local(element)
-            name = element.get("name")
+            name = element.get("name") or ""
             if kind == "System":
                 self.unsupported(f"a nested system (ssd:System '{name}')", f"system '{sname}'")
                 continue
@@ -218,6 +237,9 @@ class _Reader:
             where = f"component '{name}'"
             if not name.isidentifier():
                 self.problems.append(f"{where}: windquad names components like identifiers (letters, digits, _)")
+                continue
+            if name in components:
+                self.problems.append(f"{where}: two components of system '{sname}' have this name")
                 continue
             ctype = element.get("type", FMU_TYPE)
             if ctype != FMU_TYPE:
@@ -408,17 +430,25 @@ class _Reader:
             if a.get("type") == OSP_ANNOTATION:
                 fixed = a.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
                 if fixed is not None and fixed.get("baseStepSize"):
-                    master.setdefault("step", float(fixed.get("baseStepSize")))
+                    master.setdefault("step", self._convert(fixed.get("baseStepSize"), float,
+                                                             "OSP FixedStepAlgorithm baseStepSize"))
             elif a.get("type") == "org.openmodelica":  # OMSimulator: <oms:FixedStepMaster stepSize=...>
                 for el in a.iter():
                     if isinstance(el.tag, str) and self.local(el) == "FixedStepMaster" and el.get("stepSize"):
-                        master.setdefault("step", float(el.get("stepSize")))
+                        master.setdefault("step", self._convert(el.get("stepSize"), float,
+                                                                 "OMSimulator FixedStepMaster stepSize"))
         for a in ours:
             m = a.find("wq:Master", NS)
             if m is None:
                 self.problems.append(f"{MASTER_ANNOTATION} annotation without a wq:Master element")
                 continue
             where = f"{MASTER_ANNOTATION} annotation"
+            self._strict(m, where)
+            osp_step = master.get("step")
+            if m.get("step") is not None and osp_step is not None and \
+                    self._convert(m.get("step"), float, f"{where}: step") != osp_step:
+                self.problems.append(f"{where}: step {m.get('step')} contradicts the OSP/OMSimulator base step "
+                                     f"{osp_step:g} of the same file")
             for attr, key, kind in (("step", "step", float), ("algorithm", "algorithm", str),
                                     ("extrapolation", "extrapolation", str),
                                     ("divergenceLimit", "divergence_limit", float)):
@@ -453,7 +483,7 @@ class _Reader:
         for element in system.findall("ssd:Elements/ssd:Component", NS):
             for a in element.findall("ssd:Annotations/ssc:Annotation", NS):
                 hint = a.find("osp:StepSizeHint", NS) if a.get("type") == OSP_ANNOTATION else None
-                name = element.get("name")
+                name = element.get("name") or ""
                 if hint is None or name in multiples or not step:
                     continue
                 ratio = float(hint.get("value")) / step
@@ -482,7 +512,8 @@ class _Reader:
                     continue
                 if kind in ("input", "output", "parameter") and var.causality != kind and not (
                         kind == "parameter" and var.causality in ("parameter", "calculatedParameter", "input")):
-                    self.problems.append(f"{where} is an {kind}; in {fmu.path.name} '{cname}' is an {var.causality}")
+                    self.problems.append(f"{where} is {with_article(kind)};"
+                                       f" in {fmu.path.name} '{cname}' is {with_article(var.causality)}")
                 if ctype in _FMU_TYPE_OF and var.type not in _FMU_TYPE_OF[ctype]:
                     self.problems.append(f"{where} is {ctype}; in {fmu.path.name} '{cname}' is {var.type}")
                 if not self._same_unit(unit, var.unit):

@@ -162,7 +162,11 @@ def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ())
     base = read_toml(path.parent / parent, schema, (*_chain, path))
     for own in NOT_INHERITED:
         base.pop(own, None)
-    return merge(base, data)
+    own = data.get("connections")
+    merged = merge(base, data)
+    if own is not None and base.get("connections"):  # added to the base's wiring, never replacing it
+        merged["connections"] = list(base["connections"]) + [c for c in own if c not in base["connections"]]
+    return merged
 
 
 def _read_ssp(path: Path, schema: Table, where: str) -> dict:
@@ -232,6 +236,9 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
             problems.append(f"master has no setting '{key}' (settings: {', '.join(vars(master))})")
         else:
             setattr(master, key, value)
+    if not isinstance(master.order, list) or not all(isinstance(n, str) for n in master.order):
+        problems.append(f"master.order must be a list of component names, got {master.order!r}")
+        master.order = []
     master.step = _number(problems, "master.step", master.step)
     master.stop_time = _number(problems, "master.stop_time", master.stop_time)
     master.start_time = _number(problems, "master.start_time", master.start_time, positive=False)
