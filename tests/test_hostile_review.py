@@ -235,7 +235,7 @@ def test_our_own_ssp_annotation_is_read_whole(tmp_path):
 
 
 def test_messages_use_the_right_article():
-    from windquad_cosim.master.checks import with_article
+    from windquad_cosim.master.words import with_article
 
     assert with_article("input") == "an input" and with_article("local") == "a local"
     assert with_article("parameter") == "a parameter" and with_article("output") == "an output"

@@ -99,7 +99,7 @@ def test_rerun_reproduces_a_stored_run_bit_for_bit(campaigns, tmp_path):
     assert series_differences(pq.read_table(result.out), pq.read_table(stored)) == []
     assert rerun(directory, run_id[:8]).out.name == f"{run_id}.2.parquet"  # never over an earlier file
     assert stored.read_bytes() == before
-    with pytest.raises(CampaignError, match="never overwrites"):
+    with pytest.raises(CampaignError, match="never writes over"):
         rerun(directory, run_id, stored)
     out = CliRunner().invoke(main, ["rerun", str(directory), run_id, "--out", str(tmp_path / "mine.parquet")])
     assert out.exit_code == 0, out.output

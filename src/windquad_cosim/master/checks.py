@@ -15,13 +15,9 @@ from . import fmitypes
 from .component import UnpackedFmu, element_count, is_array, refusal_of, unpack
 from .ordering import algebraic_loops
 from .system import ALGORITHMS, EXTRAPOLATIONS, KERNELS, SystemSpec
+from .words import with_article
 
 _ELEMENT = re.compile(r"^(.*)\[(\d+)\]$")
-
-
-def with_article(word: str) -> str:
-    """The word with its article: 'an input', 'a local'."""
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def split_element(variable: str) -> tuple[str, int | None]:

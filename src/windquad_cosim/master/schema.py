@@ -120,11 +120,13 @@ MASTER = Table({
     "kernel": STRING,
 })
 
+TOP_KEYS = ("system", "components", "connections", "master", "record")
 _EXPERIMENT_ONLY = ("belongs to an experiment, which `windquad run-campaign` runs (or `windquad simulate "
                     "--point N`, one design point); a system file has none")
 
 SYSTEM = Table({
     "extends": STRING,
+    "replace": ListOf(Leaf("one of " + ", ".join(TOP_KEYS), (str,)), "top-level keys of the base to state anew"),
     "system": Table({"name": STRING, "fmi_version": STRING, "description": STRING}),
     "components": MapOf(COMPONENT, "components"),
     "connections": ListOf(STRING, "'comp.output -> comp.input' strings"),

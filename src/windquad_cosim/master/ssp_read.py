@@ -43,9 +43,9 @@ from lxml import etree
 from ..errors import SystemDescriptionError
 from ..scratch import make_scratch
 from .archive import check_zip
-from .checks import with_article
 from .component import REAL_TYPES, unpack
 from .ssp_xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
+from .words import with_article
 
 SSP_SUFFIXES = (".ssp", ".ssd")
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")

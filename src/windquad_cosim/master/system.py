@@ -3,8 +3,9 @@ and recording, read from TOML or from an SSP (an .ssp archive or an unpacked
 .ssd; master/ssp_read.py reads it into the same dict).
 
 A file may `extends = "other.toml"` (or `"system.ssp"`): the other file is read first and this one
-is merged over it (tables merge key by key, anything else replaces; [design] and
-[campaign] are never inherited), so every
+is merged over it (tables merge key by key, `connections` are added to the
+base's, anything else replaces; `replace = ["connections", ...]` states those
+keys anew instead of merging them; [design] and [campaign] are never inherited), so every
 experiment reuses the standard wiring in experiments/systems/windquad.toml and
 overrides only what differs. FMU paths are relative to the file that names them;
 "@fmus/NAME" is this project's built FMU NAME (for the component's fmi_version)."""
@@ -20,7 +21,7 @@ from typing import Any
 
 from ..errors import SystemDescriptionError
 from ..paths import built_fmu
-from .schema import SYSTEM, Table, schema_problems
+from .schema import SYSTEM, TOP_KEYS, Table, schema_problems
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")
@@ -162,9 +163,15 @@ def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ())
     base = read_toml(path.parent / parent, schema, (*_chain, path))
     for own in NOT_INHERITED:
         base.pop(own, None)
+    replaced = data.pop("replace", [])
+    unknown = [k for k in replaced if k not in TOP_KEYS]
+    if unknown:
+        raise SystemDescriptionError([f"replace names {unknown}: expected some of {', '.join(TOP_KEYS)}"], str(path))
+    for key in replaced:  # what this file states anew instead of merging into its base
+        base.pop(key, None)
     own = data.get("connections")
     merged = merge(base, data)
-    if own is not None and base.get("connections"):  # added to the base's wiring, never replacing it
+    if own is not None and base.get("connections"):  # added to the base's wiring unless replaced
         merged["connections"] = list(base["connections"]) + [c for c in own if c not in base["connections"]]
     return merged
 
