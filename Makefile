@@ -8,7 +8,7 @@ WQ     := $(VENV)/bin/windquad
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
 
 .DEFAULT_GOAL := help
-.PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench clean
+.PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench bench-publish clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
@@ -32,8 +32,9 @@ libtbb:
 
 venv: $(VENV)/.installed ## create the virtual environment with every dependency
 
+# quiet when everything is up to date; otherwise one line per FMU it built
 fmus: venv ## compile every model in fmus/ for FMI 2.0 and 3.0 into build/fmus
-	$(PY) -m windquad_cosim.fmubuild --out $(FMU_DIR)
+	@$(PY) -m windquad_cosim.fmubuild --out $(FMU_DIR)
 
 test: fmus ## run the whole test suite (slow tests included)
 	$(PY) -m pytest
@@ -51,8 +52,11 @@ accuracy: fmus ## the step-size study: co-simulation error against the monolithi
 	$(WQ) run-campaign experiments/step_size_study.toml
 	$(WQ) accuracy results/step_size_study
 
-bench: fmus ## measure the master against plain fmpy and libcosim
+bench: fmus ## measure the master against plain fmpy and libcosim; writes results/bench/BENCHMARKS.md
 	$(PY) -m windquad_cosim.bench
+
+bench-publish: fmus ## the same, and update the tracked BENCHMARKS.md with the figures
+	$(PY) -m windquad_cosim.bench --out BENCHMARKS.md
 
 clean: ## remove builds (the venv stays)
 	rm -rf build

@@ -16,7 +16,8 @@ from .agreement import checks
 from .peers import libcosim_version
 from .scenario import Timing
 
-DEFAULT_OUT = "BENCHMARKS.md"  # in the project
+DEFAULT_OUT = "results/bench/BENCHMARKS.md"  # in the project; `make bench-publish` writes BENCHMARKS.md
+PUBLISHED = "BENCHMARKS.md"  # tracked: written only when asked (--out BENCHMARKS.md)
 BEGIN, END = "<!-- bench:master -->", "<!-- /bench:master -->"
 COMMAND = "python -m windquad_cosim.bench"
 

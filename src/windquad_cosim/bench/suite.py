@@ -1,7 +1,7 @@
 """Benchmark: the project's master against a naive fmpy loop and libcosim.
 
     make bench        # = python -m windquad_cosim.bench
-    python -m windquad_cosim.bench [--stop-time 60] [--step 0.001] [--repeat 3] [--out BENCHMARKS.md]
+    python -m windquad_cosim.bench [--stop-time 60] [--step 0.001] [--repeat 3] [--out results/bench/BENCHMARKS.md]
 
 One run, the same FMUs (the project's FMI 2.0 build), the straight-line
 scenario (scenario.py) with the controller's sample period h_c set to the
@@ -14,7 +14,8 @@ stepping loop only.
 
 The loops: the project's master and its floor (master.py), a naive fmpy loop
 and libcosim (peers.py); their final states are compared (agreement.py) and
-the section of BENCHMARKS.md is written (report.py). Then the campaign
+the section of results/bench/BENCHMARKS.md is written (report.py;
+`make bench-publish` writes the tracked BENCHMARKS.md instead). Then the campaign
 throughput (campaign.py).
 """
 
@@ -29,7 +30,7 @@ from ..paths import project_root
 from .agreement import checks
 from .master import micro_profile, profile_master, run_call_cost, run_floor, run_master
 from .peers import have_libcosim, run_libcosim, run_naive
-from .report import DEFAULT_OUT, command_line, report, write_section
+from .report import DEFAULT_OUT, PUBLISHED, command_line, report, write_section
 from .scenario import DEFAULT_SYSTEM, Timing, make_spec, steps_of
 
 
@@ -85,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step", type=float, default=1e-3, help="communication step and controller h_c (default 0.001)")
     p.add_argument("--repeat", type=int, default=3, help="repeats per loop, best is reported (default 3)")
     p.add_argument("--out", default=str(project_root() / DEFAULT_OUT),
-                   help="markdown file whose bench:master section is (re)written; '-' for none")
+                   help=f"markdown file whose bench:master section is (re)written (default {DEFAULT_OUT}; "
+                        f"`make bench-publish` gives {PUBLISHED}); '-' for none")
     p.add_argument("--no-libcosim", action="store_true", help="skip libcosim")
     p.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput benchmark")
     p.add_argument("--profile", action="store_true",
@@ -107,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         print("timeit of the pieces of a step (no profiler):")
         print(micro_profile(spec))
     if args.out != "-":
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         write_section(Path(args.out), section)
         print(f"wrote {args.out}", file=sys.stderr)
     if not args.no_campaign:

@@ -98,6 +98,19 @@ def build_all(model_dirs: list[Path], out_dir: Path, force: bool = False) -> lis
         return [f.result() for f in futures]
 
 
+def _stamp(path: Path) -> tuple[int, int] | None:
+    """(inode, mtime) of a file: a build replaces the FMU, so either changes."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _stamps(out_dir: Path) -> dict[Path, tuple[int, int] | None]:
+    return {p: _stamp(p) for p in Path(out_dir).glob("fmi*/*.fmu")}
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
@@ -116,11 +129,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.models:
         dirs = sorted(p for p in models_dir().iterdir() if (p / "model.toml").exists())
         scripts = python_sources()
-    try:
-        for path in build_all(dirs, args.out, args.force):
-            print(path)
-        for path in build_python_fmus(args.out, scripts, args.force):
-            print(path)
+    before = _stamps(args.out)
+    try:  # prints what it built, one line each, and nothing when everything is up to date
+        for path in [*build_all(dirs, args.out, args.force), *build_python_fmus(args.out, scripts, args.force)]:
+            if before.get(Path(path)) != _stamp(Path(path)):
+                print(f"built {path}")
     except BuildError as exc:
         print(exc, file=sys.stderr)
         return 1
