@@ -360,6 +360,7 @@ def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]
     """Every point x replicate as a checked Run; a run equal to an earlier one is dropped."""
     base_seed = int(plan.seed)
     runs: list[Run] = []
+    found: dict[str, list[tuple[int, str]]] = {}  # a problem -> the runs (index, values) that have it
     seen: dict[str, int] = {}
     counter = itertools.count()
     for point in plan.points:
@@ -376,11 +377,11 @@ def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]
             try:
                 spec = parse_system(run_data, f"{path} {where}".rstrip())
             except SystemDescriptionError as exc:
-                problems.extend(f"{where}: {p}" if where else p for p in exc.problems)
+                _found(found, exc.problems, index, where)
                 continue
             run_problems, fmus = check_system(spec)
             if run_problems:
-                problems.extend(f"{where}: {p}" if where else p for p in run_problems)
+                _found(found, run_problems, index, where)
                 continue
             shas = {n: f.sha256 for n, f in fmus.items()}
             rid = run_id_of(spec, shas)
@@ -389,6 +390,29 @@ def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]
             seen[rid] = len(runs)
             runs.append(Run(index=len(runs), run_id=rid, values=values, replicate=rep, data=run_data, spec=spec,
                             fmu_sha256=shas))
-            if len(problems) > 20:
-                break
+        if len(found) > 20:
+            break
+    total = len(plan.points) * plan.replicates
+    for problem, where in found.items():
+        problems.append(_in_runs(problem, where, total))
     return runs
+
+
+def _found(found: dict[str, list[tuple[int, str]]], problems: list[str], index: int, where: str) -> None:
+    for p in problems:
+        found.setdefault(p, []).append((index, where))
+
+
+def _in_runs(problem: str, where: list[tuple[int, str]], total: int) -> str:
+    """A problem once, with the runs that have it: 'run 3 (k=v): ...' for one run,
+    'in runs 0-30 (all 31): ...' or 'in runs 0-4, 9 (6 of 31): ...' for several."""
+    if len(where) == 1:
+        return f"{where[0][1]}: {problem}" if where[0][1] else problem
+    indices = [i for i, _ in where]
+    spans, start = [], indices[0]
+    for prev, cur in zip(indices, [*indices[1:], None]):
+        if cur != prev + 1:
+            spans.append(f"{start}" if start == prev else f"{start}-{prev}")
+            start = cur
+    count = f"all {total}" if len(indices) == total else f"{len(indices)} of {total}"
+    return f"in runs {', '.join(spans)} ({count}): {problem}"

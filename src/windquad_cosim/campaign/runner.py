@@ -440,10 +440,9 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     tasks = [task_of(r, exp, directory) for r in todo]
     results = _dask_results(tasks, options, dask_client[0]) if dask_client else _local_results(tasks, options)
     bar = None
-    if options.progress and tasks:
-        from tqdm import tqdm
-        bar = tqdm(total=len(exp.runs), initial=len(exp.runs) - len(tasks), desc=exp.name, unit="run",
-                   dynamic_ncols=True)
+    if options.progress and tasks:  # a bar on a terminal, a line every 10 % in a log
+        from .progress import Progress
+        bar = Progress(total=len(exp.runs), initial=len(exp.runs) - len(tasks), desc=exp.name, unit="run")
     last_table = time.monotonic()
     ran = 0
     try:
@@ -459,7 +458,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
             ran += 1
             if bar is not None:
                 failed = sum(n for s, n in counts.items() if s != ExitReason.COMPLETED.value)
-                bar.set_postfix(failed=failed, refresh=False)
+                bar.set_postfix(failed=failed)
                 bar.update(1)
             if on_result is not None:
                 on_result(result)

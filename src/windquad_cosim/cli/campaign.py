@@ -46,7 +46,6 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
     are kept: run the same command again (also after Ctrl-C or a crash) to finish.
     Writes runs.parquet, timeseries/ and the report (see `windquad report`)."""
     import os
-    import sys
 
     from ..campaign.experiment import load_experiment
     from ..campaign.runner import CampaignOptions, run_campaign
@@ -61,7 +60,7 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
         return
     options = CampaignOptions(out_dir=out_dir, workers=workers or os.cpu_count() or 1, executor=executor,
                               scheduler=scheduler, run_timeout=run_timeout, run_memory=run_memory, fresh=fresh,
-                              retry_failed=retry_failed, progress=sys.stderr.isatty())
+                              retry_failed=retry_failed, progress=True)  # a bar on a terminal, else a line every 10 %
     try:
         result = run_campaign(exp, options)
     except KeyboardInterrupt:

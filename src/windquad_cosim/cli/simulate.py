@@ -134,9 +134,9 @@ def _run(spec):
         for w in sim.warnings:
             click.echo(f"warning: {w}", err=True)
         bar = None
-        if (sim.total_steps or 0) >= 200_000:
-            from tqdm import tqdm
-            bar = tqdm(total=sim.total_steps, unit="step", unit_scale=True, desc=spec.name)
+        if (sim.total_steps or 0) >= 200_000:  # a bar on a terminal, a line every 10 % in a log
+            from ..campaign.progress import Progress
+            bar = Progress(total=sim.total_steps, desc=spec.name, unit="step")
 
         def progress(done: int, total: int) -> None:
             bar.update(done - bar.n)
