@@ -13,6 +13,7 @@ from .accuracy import accuracy
 from .campaign import run_campaign_cmd
 from .columns import columns
 from .exitcodes import PackageError
+from .export import export
 from .interface import check_interface_cmd
 from .report import report
 from .reproduce import reproduce
@@ -52,6 +53,7 @@ def main(project: Path | None) -> None:
       windquad report results/robustness_gust
       windquad columns results/robustness_gust
       windquad rerun results/robustness_gust RUN_ID
+      windquad export results/robustness_gust --format csv --runs RUN_ID
       windquad accuracy results/step_size_study
       windquad reproduce results
       windquad check-interface build/fmus/fmi2/my_ctrl.fmu --role controller
@@ -76,7 +78,7 @@ def main(project: Path | None) -> None:
 
 # The one registration point: every command of `windquad`.
 for _command in (simulate, run_campaign_cmd, rerun, columns, report, accuracy, reproduce, check_interface_cmd,
-                 export_ssp):
+                 export_ssp, export):
     main.add_command(_command)
 
 

@@ -97,3 +97,16 @@ def writable_output(ctx: click.Context | None, param: click.Parameter | None, pa
         raise click.BadParameter(f"{path}: cannot be written (no permission in {folder}); nothing was run",
                                  ctx=ctx, param=param)
     return Path(path)
+
+
+def table_output(ctx: click.Context | None, param: click.Parameter | None, path: Path | None) -> Path | None:
+    """An output table file: its extension names a known format (.parquet, .csv, .feather,
+    .arrow) and its folder may be written; both checked before any work is done."""
+    from ..campaign.formats import EXTENSIONS
+
+    if path is None:
+        return None
+    if Path(path).suffix.lower() not in EXTENSIONS:
+        raise click.BadParameter(f"{path}: unknown extension {Path(path).suffix or '(none)'!r}; known: "
+                                 f"{', '.join(EXTENSIONS)}; nothing was run", ctx=ctx, param=param)
+    return writable_output(ctx, param, path)

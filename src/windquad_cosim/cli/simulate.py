@@ -12,7 +12,7 @@ import click
 
 from .exitcodes import ExitCode
 from .format import number
-from .options import parse_sets, writable_output
+from .options import parse_sets, table_output
 
 SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as TOML: 1.5, true, \"x\", [1, 2]), "
             "record.interval=0.1, or swap an FMU with COMP.fmu=PATH or COMP.fmu=@fmus/MODEL; repeatable.")
@@ -32,9 +32,10 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
 @click.option("--point", type=click.IntRange(min=0), default=None,
               help="Run this design point of an experiment with a [design] (its index in "
                    "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=writable_output,
-              help="Write the recorded series to this Parquet file, with every column's unit and the run's "
-                   "provenance (system, values, FMUs and sha256, master settings, versions) as metadata.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=table_output,
+              help="Write the recorded series to this file, in the format of its extension: .parquet, .csv or "
+                   ".feather/.arrow (Arrow IPC), with every column's unit and the run's provenance (system, "
+                   "values, FMUs and sha256, master settings, versions) as metadata (a CSV's in FILE.json).")
 def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
              extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None) -> None:
     """Run one simulation of EXPERIMENT and print a summary.
@@ -42,8 +43,8 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     EXPERIMENT is an experiment TOML file (experiments/*.toml); one with a [design]
     runs the design point given by --point. Exits 1 if the run did not complete
     (diverged, an FMU error, ...)."""
+    from ..campaign.formats import write_table
     from ..campaign.metrics import compute_metrics
-    from ..campaign.results_io import write_parquet_atomic
     from ..master.provenance import PREFIX
 
     overrides = dict(sets)
@@ -70,7 +71,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         meta[PREFIX + "experiment"] = str(experiment.resolve())
         if point is not None:
             meta[PREFIX + "point"] = str(point)
-        write_parquet_atomic(table.replace_schema_metadata(meta), out)
+        write_table(table.replace_schema_metadata(meta), out)
     m = compute_metrics(table.to_pandas()) if reason.ok else {"final_pos_error": math.nan}
     said = f"{reason.value}: {message}" if message else reason.value  # the status once, then why
     click.echo(f"{spec.name}: {said}")

@@ -1,0 +1,40 @@
+"""`windquad export RESULTS_DIR --format csv|parquet|arrow`: a campaign's results in another format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .options import ResultsDir
+
+
+def split_ids(ctx: click.Context | None, param: click.Parameter | None, items: tuple[str, ...]) -> list[str]:
+    """--runs a,b --runs c -> [a, b, c]."""
+    return [i.strip() for item in items for i in item.split(",") if i.strip()]
+
+
+@click.command()
+@click.argument("results_dir", type=ResultsDir("runs.parquet", writable=False))
+@click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "arrow"]), default="csv",
+              help="The format of the files written (arrow: Arrow IPC, the Feather v2 format).")
+@click.option("--runs", "runs", multiple=True, metavar="ID[,ID...]", callback=split_ids,
+              help="Export only these runs (ids or unique prefixes, comma-separated or repeated) "
+                   "(default: every run).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              help="The folder to write runs.<ext> and timeseries/<run_id>.<ext> to "
+                   "(default: RESULTS_DIR/export/<format>).")
+def export(results_dir: Path, fmt: str, runs: list[str], out: Path | None) -> None:
+    """Export the runs table and the series of a campaign.
+
+    RESULTS_DIR is a campaign's results folder. Writes runs.<ext> with the rows
+    of the runs asked for and timeseries/<run_id>.<ext> for each; a CSV file's
+    units and provenance are written beside it as <file>.json. CSV values
+    read back exactly (time included)."""
+    from ..campaign.export import export as export_runs
+
+    result = export_runs(results_dir, fmt, runs or None, out)
+    click.echo(f"wrote {result.runs_file}")
+    click.echo(f"wrote {len(result.series)} series to {result.out / 'timeseries'}")
+    if result.without_series:
+        click.echo(f"  no series stored for {len(result.without_series)} run(s): {', '.join(result.without_series)}")
