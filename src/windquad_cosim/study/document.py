@@ -15,6 +15,7 @@ import html
 import io
 import math
 import os
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +37,7 @@ class Heading:
 
 @dataclass
 class Para:
-    text: str                       # `backticks` mark code
+    text: str                       # `backticks` mark code; [text](href) is a link
 
 
 @dataclass
@@ -164,11 +165,24 @@ img { max-width: 100%; height: auto; display: block; margin: .6em 0; }
 """
 
 
+LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")  # [text](href), as Markdown writes a link
+
+
+def _html_text(text: str) -> str:
+    """Plain text with its [text](href) links as <a> elements."""
+    out, pos = [], 0
+    for m in LINK.finditer(text):
+        out.append(html.escape(text[pos:m.start()]))
+        out.append(f'<a href="{html.escape(m.group(2), quote=True)}">{html.escape(m.group(1))}</a>')
+        pos = m.end()
+    return "".join(out) + html.escape(text[pos:])
+
+
 def _html_inline(text: str) -> str:
     parts = text.split("`")
     if len(parts) % 2 == 0:  # unbalanced backticks: plain text
-        return html.escape(text)
-    return "".join(f"<code>{html.escape(p)}</code>" if i % 2 else html.escape(p) for i, p in enumerate(parts))
+        return _html_text(text)
+    return "".join(f"<code>{html.escape(p)}</code>" if i % 2 else _html_text(p) for i, p in enumerate(parts))
 
 
 def _html_table(b: Table) -> str:

@@ -9,6 +9,8 @@ the paper's figures 5 to 12, Remark 1 and the robustness maps."""
 from __future__ import annotations
 
 import math
+import textwrap
+from pathlib import PurePath
 
 import numpy as np
 import pandas as pd
@@ -32,16 +34,29 @@ def position_error(df: pd.DataFrame) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- campaign report
 
+def fmu_name(value) -> str:
+    """An FMU by its stem (build/fmus/fmi2/controller_pid.fmu -> controller_pid): short labels."""
+    text = str(value)
+    return PurePath(text).stem if text.endswith(".fmu") else text
+
+
 def is_categorical(s: pd.Series) -> bool:
-    """Whether a parameter column is drawn as categories (booleans, words) rather than on an axis."""
+    """Whether a parameter column is drawn as categories rather than on an axis: booleans,
+    words, integer codes with few values (reference.shape) and numbers with at most 3 values."""
     if pd.api.types.is_bool_dtype(s):
         return True
-    if pd.api.types.is_numeric_dtype(s):
-        return False
     values = s.dropna()
+    if pd.api.types.is_numeric_dtype(s):
+        distinct = values.nunique()
+        return distinct <= 3 or (pd.api.types.is_integer_dtype(s) and distinct <= 12)
     if values.map(lambda v: isinstance(v, (bool, np.bool_))).any():
         return True
     return pd.to_numeric(values, errors="coerce").isna().any()
+
+
+def _categories(s: pd.Series) -> list:
+    return sorted(s.unique(), key=lambda v: (str(type(v)), v if isinstance(v, (int, float, bool, np.bool_, np.number))
+                                             else str(v)))
 
 
 # tick labels without a separate offset or power-of-ten text (it would collide with titles)
@@ -52,30 +67,37 @@ def _no_data(ax, text: str = "no data") -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.5")
 
 
-def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: dict[str, str]) -> Figure:
-    """One panel per metric against param (completed runs); titles: the panel title of each metric."""
+def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: dict[str, str],
+                  group: str | None = None) -> Figure:
+    """One panel per metric against param (completed runs); titles: the panel title of each metric.
+
+    group: a column (a swept FMU: the controller) drawn as one series per value, each in its
+    colour, side by side on a categorical axis. A panel says how many runs have no value."""
     ncols = min(4, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    height = 2.7 * nrows + 0.6
+    long_ticks = param.endswith(".fmu")  # FMU names: rotated tick labels need room below
+    legend_room = 0.4 if group and group != param else 0.0
+    height = (2.7 + (0.6 if long_ticks else 0)) * nrows + 0.6 + legend_room
     fig = Figure(figsize=(3.3 * ncols, height), dpi=DPI)
-    fig.subplots_adjust(left=0.06, right=0.985, bottom=0.5 / height, top=1 - 0.55 / height,
-                        hspace=0.55, wspace=0.28)
+    fig.subplots_adjust(left=0.06, right=0.985, bottom=(1.0 if long_ticks else 0.5) / height,
+                        top=1 - (0.55 + legend_room) / height, hspace=0.85 if long_ticks else 0.55, wspace=0.28)
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     s = done[param]
     keep = ~s.map(is_missing)
     s = s[keep]
-    categorical = is_categorical(s)
+    categorical = is_categorical(s) or param.endswith(".fmu")
     if categorical:
-        cats = sorted(s.unique(), key=lambda v: (str(type(v)), v if isinstance(v, (int, float, bool, np.bool_))
-                                                 else str(v)))
+        cats = _categories(s)
         pos = {c: i for i, c in enumerate(cats)}
         x = s.map(pos).to_numpy(dtype=float)
-        # spread points of one category (replicates, other swept keys) a little apart;
-        # a fixed seed, so the same results give the same figure
-        x_plot = x + np.random.default_rng(0).uniform(-0.15, 0.15, len(x))
     else:
         x = pd.to_numeric(s).to_numpy(dtype=float)
-        x_plot = x
+    group = group if group and group != param and group in done.columns else None
+    labels = done.loc[keep, group].map(fmu_name).to_numpy() if group else np.array(["all"] * len(s))
+    names = list(dict.fromkeys(labels))
+    width = 0.7 / len(names) if categorical else 0.0
+    # a fixed seed, so the same results give the same figure
+    jitter = np.random.default_rng(0).uniform(-0.3, 0.3, len(x)) * (width if group else 0.5) if categorical else 0
     repeated = len(np.unique(x)) < len(x)
     log_x = (not categorical and len(x) and np.all(x > 0) and x.max() / x.min() >= 100)
     for ax, metric in zip(axes, metrics):
@@ -86,24 +108,48 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
         ax.yaxis.set_major_formatter(COMPACT)
         ax.grid(True, alpha=0.3)
         if not ok.any():
-            _no_data(ax)
-        else:
-            ax.scatter(x_plot[ok], y[ok], s=20, alpha=0.65, color="C0", edgecolors="none")
+            _no_data(ax, "no value in any run")
+        for gi, name in enumerate(names):
+            sel = ok & (labels == name)
+            if not sel.any():
+                continue
+            color = f"C{gi % 10}" if group else "C0"
+            shift = (gi - (len(names) - 1) / 2) * width if categorical else 0.0
+            xs = x[sel] + shift
+            ax.scatter(xs + (jitter[sel] if categorical else 0), y[sel], s=18, alpha=0.7, color=color,
+                       edgecolors="none", label=name if group else None)
             if repeated:  # median per value when values repeat (grids, replicates)
-                med = pd.Series(y[ok]).groupby(x[ok]).median()
+                med = pd.Series(y[sel]).groupby(xs).median()
                 if categorical:
-                    ax.hlines(med.to_numpy(), med.index - 0.25, med.index + 0.25, color="C1", lw=1.5)
+                    half = (width if group else 0.5) / 2
+                    ax.hlines(med.to_numpy(), med.index - half, med.index + half,
+                              color=color if group else "C1", lw=1.5)
                 else:
-                    ax.plot(med.index, med.to_numpy(), color="C1", lw=1.2, alpha=0.9)
+                    ax.plot(med.index, med.to_numpy(), color=color if group else "C1", lw=1.2, alpha=0.9)
+        if (~ok).any() and ok.any():
+            ax.text(0.98, 0.97, f"no value in {int((~ok).sum())} of {len(y)} runs", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=7, color="C3", zorder=5,
+                    bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
         if categorical:
-            ax.set_xticks(range(len(cats)), [fmt(c) for c in cats])
+            ax.set_xticks(range(len(cats)), [fmu_name(c) if param.endswith(".fmu") else fmt(c) for c in cats],
+                          rotation=30 if param.endswith(".fmu") else 0, ha="right" if param.endswith(".fmu")
+                          else "center")
             ax.set_xlim(-0.5, len(cats) - 0.5)
         elif log_x:
             ax.set_xscale("log")
         ax.set_xlabel(param, fontsize=8)
     for ax in axes[len(metrics):]:
         ax.set_visible(False)
-    note = ", orange: median per value" if repeated else ""
+    if group:
+        handles, names_shown = axes[0].get_legend_handles_labels()
+        for ax in axes[1:len(metrics)]:
+            if len(handles) == len(names):
+                break
+            handles, names_shown = ax.get_legend_handles_labels()
+        fig.legend(handles, names_shown, loc="upper center", ncol=len(names), fontsize=8,
+                   bbox_to_anchor=(0.5, 1 - 0.42 / height), frameon=False)
+    note = ("; a short bar: median per value" if group else ", orange: median per value") if repeated else ""
+    note += f"; one colour per {group}" if group else ""
     fig.suptitle(f"Metrics against {param} ({len(s)} completed runs{note})", fontsize=11)
     return fig
 
@@ -131,6 +177,29 @@ def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel:
     ax.legend(fontsize=7, loc="best")
 
 
+def _error_plane(ax, t, x, y, xd, yd) -> None:
+    """The position error as a vector in the plane, (x - x_d, y - y_d), coloured by time: the
+    deviation that equal axes on a long trajectory leave invisible, at its own scale."""
+    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale", fontsize=9)
+    ax.set_xlabel("x - x_d [m]", fontsize=8)
+    ax.set_ylabel("y - y_d [m]", fontsize=8)
+    ax.tick_params(labelsize=8)
+    ax.grid(True, alpha=0.3)
+    if any(v is None for v in (x, y, xd, yd)):
+        _no_data(ax, "not recorded")
+        return
+    ex, ey = x - xd, y - yd
+    ax.plot(ex, ey, color="0.75", lw=0.6, zorder=1)
+    points = ax.scatter(ex, ey, c=t, s=4, cmap="viridis", zorder=2)
+    ax.plot(ex[:1], ey[:1], "o", color="C3", ms=4, label="start", zorder=3)
+    ax.plot(ex[-1:], ey[-1:], "s", color="k", ms=4, label="end", zorder=3)
+    ax.axhline(0, color="0.5", lw=0.6)
+    ax.axvline(0, color="0.5", lw=0.6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.figure.colorbar(points, ax=ax, label="time [s]", fraction=0.05, pad=0.02)
+    ax.legend(fontsize=7, loc="best")
+
+
 def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
     """The time series of one run; a series not recorded is said so in its panel."""
     fig = Figure(figsize=(11, 15), dpi=DPI)
@@ -139,8 +208,8 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
     t = df["time"].to_numpy(dtype=float)
     x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
 
-    ax = fig.add_subplot(gs[0, :])
-    ax.set_title("trajectory in the plane", fontsize=9)
+    ax = fig.add_subplot(gs[0, 0])
+    ax.set_title("trajectory in the plane (equal axes)", fontsize=9)
     ax.set_xlabel("x (east) [m]", fontsize=8)
     ax.set_ylabel("y (north) [m]", fontsize=8)
     ax.tick_params(labelsize=8)
@@ -155,6 +224,7 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
         ax.legend(fontsize=7, loc="best")
     else:
         _no_data(ax, "not recorded")
+    _error_plane(fig.add_subplot(gs[0, 1]), t, x, y, xd, yd)
 
     ax = fig.add_subplot(gs[1, 0])
     e = np.hypot(x - xd, y - yd) if all(v is not None for v in (x, y, xd, yd)) else None
@@ -299,6 +369,13 @@ def gust_figure(rg: pd.DataFrame) -> Figure:
         part = part.sort_values("wind.gust_y")
         ax[0, 0].plot(part["wind.gust_y"], part["max_pos_error_ss"], marker="o", label=f"K_s = {ks:g}")
         ax[0, 1].plot(part["wind.gust_y"], part["settling_time"], marker="o", label=f"K_s = {ks:g}")
+    never = done[done["settling_time"].isna()]
+    if len(never):
+        text = "no point: never back within 0.2 m before the run ends, for " + "; ".join(
+            f"K_s = {ks:g} at gust {', '.join(f'{g:g}' for g in part['wind.gust_y'])} m/s"
+            for ks, part in never.groupby("controller.K_s_x"))
+        ax[0, 1].text(0.02, 0.98, "\n".join(textwrap.wrap(text, 48)), transform=ax[0, 1].transAxes,
+                      ha="left", va="top", fontsize=7, color="C3")
     ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
     ax[0, 1].set(xlabel="gust amplitude [m/s]", ylabel="settling time [s]", title="back within 0.2 m after the gust")
     for a in ax[0]:

@@ -25,7 +25,8 @@ import pandas as pd
 from ..campaign.metrics import METRICS, MetricSettings
 from ..errors import StudyError
 from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
-from .figures import is_categorical, metric_figure, run_figure
+from .figures import fmu_name, is_categorical, metric_figure, run_figure
+from .stamps import manifest_view
 
 MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "final_wind_estimate_error",
@@ -36,6 +37,9 @@ METRIC_UNITS = {m.name: "-" if m.unit == "1" else m.unit for m in METRICS}
 # the metrics of the comparison tables of a swept FMU
 COMPARISON_METRICS = ("rms_pos_error_ss", "max_pos_error_ss", "rms_wind_estimate_static_error", "rms_tau_psi",
                       "tau_total_variation_rate")
+# the campaigns reproduction.html reads (study/reproduction.py CAMPAIGNS; a report links back to it)
+REPRODUCTION_CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh", "robustness_wind",
+                          "robustness_gust", "step_size_study")
 STATUS_ORDER = ("completed", "diverged", "discarded", "error", "invalid", "crashed", "timeout")
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate",
                "wall_time_s", "setup_s", "init_s", "step_s", "write_s")
@@ -69,9 +73,13 @@ class _Campaign:
 
 def _read_campaign(results_dir: Path) -> _Campaign:
     runs, manifest = _load(results_dir)
+    manifest = manifest_view(manifest)  # the invocation that last ran runs, not the latest look
     notes: list[str] = []
     swept = _swept(runs, manifest, notes)
     metrics = [m for m in MAIN_METRICS if m in runs.columns]
+    asked = (manifest.get("experiment_data") or {}).get("metrics") or {}
+    if "t_change" in asked and "settling_time" in runs.columns:  # the campaign measures a settling time
+        metrics.append("settling_time")
     missing_metrics = [m for m in MAIN_METRICS if m not in runs.columns]
     if missing_metrics:
         notes.append(f"metric column(s) not in runs.parquet: {', '.join(missing_metrics)}")
@@ -164,8 +172,39 @@ def _label(metric: str) -> str:
     return f"{metric} [{unit}]" if unit else metric
 
 
+def _value(row: pd.Series, key: str) -> str:
+    """A parameter's value in a table or a title: an FMU by its stem."""
+    return fmu_name(row[key]) if key.endswith(".fmu") else fmt(row[key])
+
+
 def _swept_text(row: pd.Series, swept: list[str]) -> str:
-    return ", ".join(f"{k} = {fmt(row[k])}" for k in swept)
+    return ", ".join(f"{k} = {_value(row, k)}" for k in swept)
+
+
+# the reference FMU's integer codes of reference.shape (fmus/models/reference/model.toml)
+SHAPES = {0: "line", 1: "sinusoid", 2: "circle", 3: "figure-eight"}
+
+
+def condition_label(row: pd.Series, keys: list[str]) -> str:
+    """A design condition named: 'stop_time=40, shape=line, a=(0,0)' (component prefixes dropped
+    when the names stay distinct, an x/y pair as one vector, shape codes by name)."""
+    short = {k: k.split(".", 1)[-1] for k in keys}
+    if len(set(short.values())) < len(keys):
+        short = {k: k for k in keys}
+    parts, done = [], set()
+    for k in keys:
+        if k in done:
+            continue
+        pair = k[:-2] + "_y" if k.endswith("_x") else None
+        if pair in keys:
+            parts.append(f"{short[k][:-2]}=({fmt(row[k])},{fmt(row[pair])})")
+            done |= {k, pair}
+            continue
+        v = row[k]
+        text = SHAPES.get(int(v), fmt(v)) if k == "reference.shape" and not is_missing(v) else _value(row, k)
+        parts.append(f"{short[k]}={text}")
+        done.add(k)
+    return ", ".join(parts)
 
 
 def _safe(text: str) -> str:
@@ -202,8 +241,9 @@ def _campaign_section(c: _Campaign) -> list[Block]:
         facts.append("versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()))
     blocks.append(Bullets(facts))
     if isinstance(manifest.get("fmus"), dict) and manifest["fmus"]:
-        rows = [[str(comp), str((f or {}).get("path", "")), str((f or {}).get("sha256", ""))[:16]]
-                for comp, f in manifest["fmus"].items()]
+        rows = [[str(comp), path.strip(), str((f or {}).get("sha256", ""))[:16] if i == 0 else ""]
+                for comp, f in manifest["fmus"].items()
+                for i, path in enumerate(str((f or {}).get("path", "")).split(";"))]
         blocks.append(Table(["component", "FMU", "sha256 (first 16)"], rows, [False] * 3))
     return blocks
 
@@ -213,10 +253,16 @@ def _reproduce_section(c: _Campaign) -> list[Block]:
     command = str(c.manifest.get("command") or "")
     ran = "windquad " + command[command.index("run-campaign"):] if "run-campaign" in command else \
         f"windquad run-campaign {experiment}"  # as it was run, with its --set options
-    return [Heading(2, "Reproduce"),
-            Code(f"{ran}\nwindquad report {c.results_dir}"),
-            Para("A rerun picks up where a campaign stopped; runs are identified by a hash "
-                 "of their content (run_id).")]
+    blocks: list[Block] = [
+        Heading(2, "Reproduce"),
+        Code(f"{ran}\nwindquad report {c.results_dir}\nwindquad rerun {c.results_dir} RUN_ID"),
+        Para("The same run-campaign command again picks up where a campaign stopped and runs nothing that is "
+             "done: runs are identified by a hash of their content (run_id). `windquad rerun` reproduces one "
+             "run from its row and journal alone and compares its series with the stored one exactly.")]
+    if (c.results_dir.parent / "reproduction.html").is_file() or c.name in REPRODUCTION_CAMPAIGNS:
+        blocks.append(Para("This campaign is part of the paper reproduction: "
+                           "[reproduction.html](../reproduction.html) (`make run-campaign`)."))
+    return blocks
 
 
 def _runs_section(c: _Campaign) -> list[Block]:
@@ -232,7 +278,7 @@ def _runs_section(c: _Campaign) -> list[Block]:
         ([False] if has_message else [])
     rows, classes = [], []
     for _, row in runs.head(MAX_TABLE_ROWS).iterrows():
-        cells = [row["run_id"], row["status"]] + [fmt(row[k]) for k in swept] + [fmt(row[m]) for m in metrics]
+        cells = [row["run_id"], row["status"]] + [_value(row, k) for k in swept] + [fmt(row[m]) for m in metrics]
         if has_message:
             cells.append(_short(row["message"]))
         rows.append(cells)
@@ -241,7 +287,24 @@ def _runs_section(c: _Campaign) -> list[Block]:
     units = ", ".join(f"{m} [{METRIC_UNITS[m]}]" for m in metrics if METRIC_UNITS.get(m, "-") != "-")
     if units:
         blocks.append(Para(f"Units: {units}."))
-    return blocks + _failed_runs(c)
+    return blocks + _missing_values(c) + _failed_runs(c)
+
+
+def _missing_values(c: _Campaign) -> list[Block]:
+    """Why a metric has no value ('-') in completed runs: its definition, and what those runs share."""
+    done = c.done
+    definitions = {m.name: m.description for m in METRICS}
+    items = []
+    for metric in c.metrics:
+        missing = done[pd.to_numeric(done[metric], errors="coerce").isna()]
+        if missing.empty:
+            continue
+        shared = [f"{k} = {_value(missing.iloc[0], k)}" for k in c.swept
+                  if missing[k].astype(str).nunique() == 1 and done[k].astype(str).nunique() > 1]
+        where = f" (all with {', '.join(shared)})" if shared else ""
+        items.append(f"`{metric}` is `-` in {len(missing)} of {len(done)} completed runs{where}: it is the "
+                     f"{definitions.get(metric, 'metric')}; those runs have no value by that definition.")
+    return [Para("Missing values:"), Bullets(items)] if items else []
 
 
 def _failed_runs(c: _Campaign) -> list[Block]:
@@ -251,7 +314,7 @@ def _failed_runs(c: _Campaign) -> list[Block]:
     blocks: list[Block] = [Heading(3, f"Runs that did not complete ({len(failed)})")]
     if len(failed) > MAX_TABLE_ROWS:
         blocks.append(Para(f"The first {MAX_TABLE_ROWS} of {len(failed)}."))
-    rows = [[r["run_id"], r["status"]] + [fmt(r[k]) for k in c.swept] + [_short(r["message"], 400) or "-"]
+    rows = [[r["run_id"], r["status"]] + [_value(r, k) for k in c.swept] + [_short(r["message"], 400) or "-"]
             for _, r in failed.head(MAX_TABLE_ROWS).iterrows()]
     blocks.append(Table(["run_id", "status"] + c.swept + ["message"], rows,
                         [False, False] + [False] * len(c.swept) + [False], ["failed"] * len(rows)))
@@ -264,12 +327,14 @@ def _comparison_sections(c: _Campaign) -> list[Block]:
     blocks: list[Block] = []
     for key in [k for k in c.swept if k.endswith(".fmu")]:
         conditions = [k for k in c.swept if k != key and k in done.columns]
-        blocks.append(Heading(2, f"Comparison of `{key}`"))
-        blocks.append(Para("Completed runs; one row per FMU, one column per combination of the other swept "
-                           "values" + (f" ({', '.join(conditions)})" if conditions else "") + "."))
-        label = done[conditions].apply(lambda r: ", ".join(fmt(v) for v in r), axis=1) if conditions else \
+        blocks.append(Heading(2, f"Comparison of {key}"))
+        blocks.append(Para("Completed runs; one row per FMU (by its name), one column per condition: a "
+                           "combination of the other swept values" +
+                           (f" ({', '.join(f'`{k}`' for k in conditions)})" if conditions else "") +
+                           "; the median when a condition has several runs."))
+        label = done.apply(condition_label, axis=1, args=(conditions,)) if conditions else \
             pd.Series("all", index=done.index)
-        table = done.assign(_condition=label, _fmu=done[key].map(lambda v: Path(str(v)).name))
+        table = done.assign(_condition=label, _fmu=done[key].map(fmu_name))
         for metric in [m for m in COMPARISON_METRICS if m in done.columns]:
             pivot = table.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median",
                                       sort=False)
@@ -293,9 +358,13 @@ def _metrics_section(c: _Campaign) -> list[Block]:
         return blocks + [Para("runs.parquet has none of the main metrics.")]
     blocks.append(Para(f"Completed runs only ({len(done)}); every point is a run, replicates included."))
     titles = {m: _label(m) for m in c.metrics}
+    group = next((k for k in c.swept if k.endswith(".fmu")), None)  # a controller comparison: one series each
+    if group:
+        blocks.append(Para(f"One colour per `{group}`; integer codes and values with few levels on categorical "
+                           "axes, each FMU's points side by side."))
     for i, param in enumerate(c.swept):
         blocks.append(Heading(3, param))
-        png = figure_png(metric_figure(done, param, c.metrics, titles))
+        png = figure_png(metric_figure(done, param, c.metrics, titles, group=group))
         blocks.append(Image(png, f"metrics_{i:02d}_{_safe(param)}.png", f"metrics against {param}"))
     return blocks
 
@@ -325,7 +394,7 @@ def _selected_run(c: _Campaign, rid: str, row: pd.Series) -> list[Block]:
         return blocks + [Para(f"No figure: {why}.")]
     title = rid + (f" ({row['status']})" if row["status"] != "completed" else "")
     if c.swept:
-        parts = [f"{k} = {fmt(row[k])}" for k in c.swept]
+        parts = [f"{k} = {_value(row, k)}" for k in c.swept]
         title += "\n" + "\n".join(", ".join(parts[i:i + 3]) for i in range(0, len(parts), 3))
     tau_max, note = _tau_max(row)
     png = figure_png(run_figure(df, title, tau_max, note))
