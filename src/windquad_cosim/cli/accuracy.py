@@ -12,17 +12,23 @@ from .options import ResultsDir
 
 @click.command()
 @click.argument("results_dir", type=ResultsDir("manifest.json", "runs.parquet"))
-def accuracy(results_dir: Path) -> None:
+@click.option("--force", is_flag=True, help="Compare again even when the study's results have not changed.")
+def accuracy(results_dir: Path, force: bool) -> None:
     """Compare a step-size study with the monolithic reference.
 
     RESULTS_DIR is the results folder of a campaign that sweeps master.step
     (e.g. results/step_size_study of experiments/step_size_study.toml). Every run
     is compared with the monolithic reference (windquad_cosim.study.monolithic);
     writes RESULTS_DIR/accuracy.md and accuracy.png and prints the table and the
-    observed orders."""
-    from ..study.accuracy import error_columns, order_columns, write_accuracy
+    observed orders. Nothing is computed again when runs.parquet, the manifest
+    and the code have not changed (--force does)."""
+    from ..study.accuracy import error_columns, order_columns
+    from ..study.updates import update_accuracy
 
-    md, png, errors, orders = write_accuracy(results_dir)
+    md, png, errors, orders, drawn = update_accuracy(results_dir, force)
+    if not drawn:
+        click.echo(f"up to date: {md} and {png} (inputs unchanged; --force computes them again)")
+        return
     click.echo(table(errors.to_dict("records"), error_columns(errors)))
     click.echo("")
     click.echo("observed orders (theoretical 1: sampled-and-held controller at h_c = step):")

@@ -85,8 +85,8 @@ def _summary(exp, result, no_report: bool) -> None:
         said = f"{r.status}: {r.message}" if r.message else r.status
         click.echo(f"  {r.run_id} {said}")
     if not no_report:
-        from ..study.report import write_report
+        from ..study.updates import update_report
 
-        md, html = write_report(result.directory)
-        click.echo(f"report: {md} and {html}")
+        md, html, drawn = update_report(result.directory)
+        click.echo(f"report: {md} and {html}" + ("" if drawn else " (up to date: inputs unchanged)"))
     click.echo(f"results: {result.directory}/runs.parquet, {result.directory}/timeseries/")

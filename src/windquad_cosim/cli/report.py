@@ -14,14 +14,19 @@ from .options import ResultsDir
 @click.option("--selected", type=click.IntRange(min=0), default=None, metavar="N",
               help="Draw time series for the first N completed runs (default 4, at most 8) "
                    "when manifest.json lists no selected_runs.")
-def report(results_dir: Path, selected: int | None) -> None:
+@click.option("--force", is_flag=True, help="Draw the report even when its inputs have not changed.")
+def report(results_dir: Path, selected: int | None, force: bool) -> None:
     """Write the report of a campaign.
 
     RESULTS_DIR is a campaign's results folder (OUT_DIR/<campaign> of run-campaign,
     with runs.parquet); writes RESULTS_DIR/report.md and a self-contained
-    RESULTS_DIR/report.html."""
-    from ..study.report import write_report
+    RESULTS_DIR/report.html. A report whose inputs (runs.parquet, the manifest,
+    the options, the code) have not changed is not drawn again (--force draws it)."""
+    from ..study.updates import update_report
 
-    md, page = write_report(results_dir, selected)
+    md, page, drawn = update_report(results_dir, selected, force)
+    if not drawn:
+        click.echo(f"up to date: {page} (inputs unchanged; --force draws it again)")
+        return
     click.echo(f"wrote {md}")
     click.echo(f"wrote {page}")

@@ -9,16 +9,20 @@ import click
 
 @click.command()
 @click.argument("results_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=Path("results"))
-def reproduce(results_dir: Path) -> None:
+@click.option("--force", is_flag=True, help="Draw the document even when its inputs have not changed.")
+def reproduce(results_dir: Path, force: bool) -> None:
     """Write the paper's claims table and figures again.
 
     RESULTS_DIR (default: results) holds the results of the paper_* and
     robustness_* campaigns (`make run-campaign` runs them); writes
-    RESULTS_DIR/reproduction.md and .html and prints each claim's verdict."""
-    from ..study.reproduction import headline, write_reproduction
+    RESULTS_DIR/reproduction.md and .html and prints each claim's verdict. The
+    document is not drawn again when the campaigns' results and the code have
+    not changed (--force draws it)."""
+    from ..study.reproduction import headline
+    from ..study.updates import update_reproduction
 
-    md, html, items = write_reproduction(results_dir)
+    md, html, items, drawn = update_reproduction(results_dir, force)
     click.echo(headline(items))
     for c in items:
         click.echo(f"  {c.number}. [{c.verdict}] {c.claim}")
-    click.echo(f"reproduction: {md} and {html}")
+    click.echo(f"reproduction: {md} and {html}" + ("" if drawn else " (up to date: inputs unchanged)"))

@@ -291,13 +291,16 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
               ["" if c.verdict == REPRODUCED else "failed" for c in items]),
         *_accuracy_blocks(Path(results_dir)),
         Heading(2, "The paper's figures, drawn again"),
-        Para("Each figure uses the run named in its caption; the per-campaign reports "
-             "(`<campaign>/report.html`) show every run."),
+        Para("Each figure uses the run named in its caption; the per-campaign reports show every run: "
+             + ", ".join(f"[{c}]({c}/report.html)" for c in CAMPAIGNS) + "."),
         *_figures(r),
         Heading(2, "Campaigns"),
         Bullets([f"`{c}`: {len(r.runs[c])} runs, "
-                 f"{int((r.runs[c].status == 'completed').sum())} completed; report `{c}/report.html`"
-                 for c in CAMPAIGNS]),
+                 f"{int((r.runs[c].status == 'completed').sum())} completed; report [{c}/report.html]({c}/report.html)"
+                 for c in CAMPAIGNS]
+                + (["`step_size_study`: report [step_size_study/report.html](step_size_study/report.html), "
+                    "accuracy [step_size_study/accuracy.md](step_size_study/accuracy.md)"]
+                   if (Path(results_dir) / "step_size_study" / "runs.parquet").is_file() else [])),
     ]
     md, html = write_document(Path(results_dir), "reproduction", "Reproduction of Escareño et al.", blocks)
     return md, html, items

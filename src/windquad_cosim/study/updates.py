@@ -1,0 +1,69 @@
+"""The documents `make run-campaign` writes, redrawn only when their inputs changed
+(stamps.py): a campaign's report, the step-size study's accuracy.md and the
+reproduction. Each returns what it wrote and whether it drew anything now."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .stamps import digest, is_fresh, manifest_view, record
+
+
+def _manifest(results_dir: Path) -> dict:
+    path = Path(results_dir) / "manifest.json"
+    try:
+        return manifest_view(json.loads(path.read_text())) if path.is_file() else {}
+    except (OSError, ValueError):
+        return {"unreadable": True}
+
+
+def update_report(results_dir: Path | str, selected: int | None = None,
+                  force: bool = False) -> tuple[Path, Path, bool]:
+    """results_dir/report.md and .html, drawn again when runs.parquet, the manifest, `selected`
+    or the code changed (or force); returns (md, html, drawn)."""
+    from .report import write_report
+
+    results_dir = Path(results_dir)
+    md, html, stamp = results_dir / "report.md", results_dir / "report.html", results_dir / "report.inputs.json"
+    runs = results_dir / "runs.parquet"
+    value = digest([runs], {"manifest": _manifest(results_dir), "selected": selected})
+    if not force and is_fresh(stamp, value, [md, html]):
+        return md, html, False
+    md, html = write_report(results_dir, selected)
+    record(stamp, value, [runs, results_dir / "manifest.json"])
+    return md, html, True
+
+
+def update_accuracy(results_dir: Path | str, force: bool = False):
+    """accuracy.md and accuracy.png of a step-size study; (md, png, errors, orders, drawn), with
+    errors and orders None when nothing was drawn."""
+    from .accuracy import write_accuracy
+
+    results_dir = Path(results_dir)
+    md, png, stamp = results_dir / "accuracy.md", results_dir / "accuracy.png", results_dir / "accuracy.inputs.json"
+    runs = results_dir / "runs.parquet"
+    value = digest([runs], {"manifest": _manifest(results_dir)})
+    if not force and is_fresh(stamp, value, [md, png]):
+        return md, png, None, None, False
+    md, png, errors, orders = write_accuracy(results_dir)
+    record(stamp, value, [runs, results_dir / "manifest.json"])
+    return md, png, errors, orders, True
+
+
+def update_reproduction(results_dir: Path | str, force: bool = False):
+    """reproduction.md and .html; (md, html, claims, drawn). The claims are measured every time
+    (cheap); the figures and the document only when an input changed."""
+    from .reproduction import CAMPAIGNS, Results, claims, write_reproduction
+
+    results_dir = Path(results_dir)
+    md, html = results_dir / "reproduction.md", results_dir / "reproduction.html"
+    stamp = results_dir / "reproduction.inputs.json"
+    names = [*CAMPAIGNS, "step_size_study"]
+    files = [results_dir / c / "runs.parquet" for c in names] + [results_dir / "step_size_study" / "accuracy.png"]
+    value = digest(files, {c: _manifest(results_dir / c) for c in names})
+    if not force and is_fresh(stamp, value, [md, html]):
+        return md, html, claims(Results(results_dir)), False
+    md, html, items = write_reproduction(results_dir)
+    record(stamp, value, files)
+    return md, html, items, True
