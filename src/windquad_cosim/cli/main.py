@@ -12,9 +12,11 @@ from ..errors import WindquadError
 from .accuracy import accuracy
 from .campaign import run_campaign_cmd
 from .columns import columns
+from .compare import compare
 from .exitcodes import PackageError
 from .export import export
 from .interface import check_interface_cmd
+from .plot import plot
 from .report import report
 from .reproduce import reproduce
 from .rerun import rerun
@@ -54,6 +56,8 @@ def main(project: Path | None) -> None:
       windquad columns results/robustness_gust
       windquad rerun results/robustness_gust RUN_ID
       windquad export results/robustness_gust --format csv --runs RUN_ID
+      windquad plot results/robustness_gust --best rms_pos_error_ss --count 3
+      windquad compare results/controller_comparison:RUN_A results/controller_comparison:RUN_B
       windquad accuracy results/step_size_study
       windquad reproduce results
       windquad check-interface build/fmus/fmi2/my_ctrl.fmu --role controller
@@ -78,7 +82,7 @@ def main(project: Path | None) -> None:
 
 # The one registration point: every command of `windquad`.
 for _command in (simulate, run_campaign_cmd, rerun, columns, report, accuracy, reproduce, check_interface_cmd,
-                 export_ssp, export):
+                 export_ssp, export, plot, compare):
     main.add_command(_command)
 
 

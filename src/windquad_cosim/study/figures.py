@@ -382,3 +382,70 @@ def gust_figure(rg: pd.DataFrame) -> Figure:
         a.legend(fontsize=8)
     fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
     return fig
+
+
+# ----------------------------------------------------------------------------- several runs overlaid
+
+# the panels of overlay_figure when no variable is named: (column or "position_error", label)
+OVERLAY_PANELS = (("position_error", "|zeta - zeta_d| [m]"), ("controller.w_hat_x", "w_hat_x [m/s]"),
+                  ("controller.w_hat_y", "w_hat_y [m/s]"), ("plant.psi", "psi [rad]"),
+                  ("controller.v_q", "v_q [m/s]"), ("controller.tau_psi", "tau_psi [N.m]"))
+
+
+def overlay_figure(series: dict[str, pd.DataFrame], title: str, variables: list[str] | None = None) -> Figure:
+    """Several runs on one figure, one colour each (windquad plot, windquad compare): the
+    trajectory in the plane and, against time, the tracking error, the wind estimate (with
+    the wind dotted), the heading and the inputs; or the variables asked for."""
+    panels = [(v, v) for v in variables] if variables else list(OVERLAY_PANELS)
+    plane = not variables
+    rows = math.ceil(len(panels) / 2) + (1 if plane else 0)
+    fig = Figure(figsize=(11, 2.9 * rows + 0.8), dpi=DPI, layout="constrained")
+    gs = fig.add_gridspec(rows, 2)
+    if plane:
+        ax = fig.add_subplot(gs[0, 0])
+        first = next(iter(series.values()))
+        if {"reference.x_d", "reference.y_d"} <= set(first.columns):
+            ax.plot(first["reference.x_d"], first["reference.y_d"], "--", color="0.35", lw=1, label="reference")
+        for i, (label, df) in enumerate(series.items()):
+            if {"plant.x", "plant.y"} <= set(df.columns):
+                ax.plot(df["plant.x"], df["plant.y"], color=f"C{i % 10}", lw=1.1, label=label)
+        ax.set(xlabel="x [m]", ylabel="y [m]", title="trajectory (equal axes)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        ax = fig.add_subplot(gs[0, 1])
+        for i, (label, df) in enumerate(series.items()):
+            if {"plant.x", "reference.x_d", "plant.y", "reference.y_d"} <= set(df.columns):
+                ax.plot(df["plant.x"] - df["reference.x_d"], df["plant.y"] - df["reference.y_d"],
+                        color=f"C{i % 10}", lw=1, label=label)
+        ax.set(xlabel="x - x_d [m]", ylabel="y - y_d [m]", title="position error in the plane, its own scale")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    for k, (name, label) in enumerate(panels):
+        ax = fig.add_subplot(gs[k // 2 + (1 if plane else 0), k % 2])
+        ax.grid(alpha=0.3)
+        ax.set(xlabel="time [s]", ylabel=label, title=label)
+        ax.yaxis.set_major_formatter(COMPACT)
+        drawn = False
+        for i, (run, df) in enumerate(series.items()):
+            if name == "position_error":
+                if not {"plant.x", "reference.x_d", "plant.y", "reference.y_d"} <= set(df.columns):
+                    continue
+                values = position_error(df)
+            elif name in df.columns:
+                values = pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float)
+            else:
+                continue
+            ax.plot(df["time"], values, color=f"C{i % 10}", lw=1, label=run)
+            wind = "wind.wind_" + name[-1] if name.startswith("controller.w_hat_") else None
+            if wind and wind in df.columns:
+                ax.plot(df["time"], df[wind], color=f"C{i % 10}", lw=0.8, ls=":")
+            drawn = True
+        if not drawn:
+            _no_data(ax, "not recorded")
+        elif name.startswith("controller.w_hat_"):
+            ax.set_title(f"{label} (dotted: the wind)")
+        if drawn and len(series) > 1:
+            ax.legend(fontsize=7)
+    fig.suptitle(title)
+    return fig
