@@ -18,13 +18,17 @@ no finished run; the same command again runs only what has no journal entry."""
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
+import logging
 import math
 import os
 import platform
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
@@ -373,9 +377,31 @@ def _dask_client(options: CampaignOptions):
             except (OSError, TimeoutError) as exc:
                 raise CampaignError(f"--scheduler {options.scheduler}: no Dask scheduler answered within "
                                     f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc})") from None
-        cluster = LocalCluster(n_workers=max(1, options.workers), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        return Client(cluster), cluster
+        # Ctrl-C goes to the whole process group: the workers ignore it (started with SIGINT ignored, so
+        # neither Python nor asyncio installs a handler there) and this process alone stops them, once
+        with _sigint_ignored():
+            cluster = LocalCluster(n_workers=max(1, options.workers), threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+        client = Client(cluster)
+        client.run(_quiet_cancellations)  # our workers: a run cancelled by Ctrl-C is not a warning
+        return client, cluster
+
+
+def _quiet_cancellations() -> None:
+    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while the block runs (in the main thread; elsewhere nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Iterable[dict]:
@@ -394,11 +420,18 @@ def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Ite
 
 
 def _close_dask(dask_client) -> None:
+    """Close the client and the cluster; what Dask logs about the runs it cancels is noise then."""
     if dask_client is not None:
         client, cluster = dask_client
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        quiet = logging.getLogger("distributed")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)
+        try:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        finally:
+            quiet.setLevel(level)
 
 
 def run_campaign(exp: Experiment, options: CampaignOptions,
