@@ -32,8 +32,8 @@ def invoke(*args: str | Path) -> click.testing.Result:
 
 
 def test_every_command_is_registered():
-    assert COMMANDS == ["accuracy", "check-interface", "columns", "export-ssp", "report", "reproduce", "rerun",
-                        "run-campaign", "simulate"]
+    assert COMMANDS == ["accuracy", "check-interface", "columns", "compare", "export", "export-ssp", "plot", "report",
+                        "reproduce", "rerun", "run-campaign", "simulate"]
 
 
 @pytest.mark.parametrize("flag", ["-h", "--help"])
@@ -57,6 +57,20 @@ def test_every_option_has_help_and_every_argument_is_described(command):
             assert param.human_readable_name in (command.help or ""), \
                 f"{command.name}: {param.human_readable_name} is not described in the docstring"
     assert command.help and command.help.strip()
+
+
+@pytest.mark.parametrize("command", _all_commands(), ids=lambda c: c.name)
+def test_every_option_shows_its_default(command):
+    """click shows [default: X] (show_default is on for every command); an option without a
+    default value says in its help what leaving it out means."""
+    assert main.context_settings.get("show_default") is True
+    for param in command.params:
+        if not isinstance(param, click.Option) or param.is_flag or param.name in ("help", "version"):
+            continue
+        if param.default in (None, (), []):
+            assert "default" in (param.help or "").lower(), f"{command.name} {param.opts}: no default shown or said"
+        else:
+            assert param.show_default is not False, f"{command.name} {param.opts} hides its default"
 
 
 def test_group_help_has_examples_exit_codes_and_defaults():

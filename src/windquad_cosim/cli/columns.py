@@ -12,7 +12,8 @@ from .format import table
 @click.command()
 @click.argument("path", type=click.Path(exists=True, path_type=Path))
 @click.option("--kind", metavar="KIND", default=None,
-              help="Only columns of this kind: time, variable, parameter, setting, metric, fmu, bookkeeping.")
+              help="Only columns of this kind: time, variable, parameter, setting, metric, fmu, bookkeeping "
+                   "(default: every column).")
 def columns(path: Path, kind: str | None) -> None:
     """List the columns of results files with their unit and meaning.
 

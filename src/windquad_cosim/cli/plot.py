@@ -20,7 +20,7 @@ def figure_output(ctx: click.Context | None, param: click.Parameter | None, path
 
 @click.command()
 @click.argument("results_dir", type=ResultsDir("runs.parquet", writable=False))
-@click.argument("run_ids", nargs=-1, metavar="[RUN_ID]...")
+@click.argument("run_id", nargs=-1)
 @click.option("--var", "variables", multiple=True, metavar="COMP.VAR",
               help="Draw these recorded variables against time, one panel each, e.g. plant.x (repeatable) "
                    "(default: the report's panels: trajectory, errors, wind and its estimate, heading, inputs).")
@@ -30,7 +30,7 @@ def figure_output(ctx: click.Context | None, param: click.Parameter | None, path
 @click.option("--count", type=click.IntRange(min=1), default=1, help="How many runs --best and --worst each add.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=figure_output,
               help="The figure file: .png, .pdf or .svg (default: RESULTS_DIR/plots/<first run id>.png).")
-def plot(results_dir: Path, run_ids: tuple[str, ...], variables: tuple[str, ...], best: str | None,
+def plot(results_dir: Path, run_id: tuple[str, ...], variables: tuple[str, ...], best: str | None,
          worst: str | None, count: int, out: Path | None) -> None:
     """Draw runs of a campaign with the figures of its report.
 
@@ -41,7 +41,7 @@ def plot(results_dir: Path, run_ids: tuple[str, ...], variables: tuple[str, ...]
     from ..study.plots import choose_runs, plot_runs, read_runs
 
     runs = read_runs(results_dir)
-    ids = choose_runs(runs, list(run_ids), best, worst, count, results_dir)
+    ids = choose_runs(runs, list(run_id), best, worst, count, results_dir)
     out = out or Path(results_dir) / "plots" / f"{ids[0]}{'-and-more' if len(ids) > 1 else ''}.png"
     path = plot_runs(results_dir, ids, list(variables) or None, out)
     click.echo(f"runs: {', '.join(ids)}")

@@ -31,7 +31,8 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
 @click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets, help=SET_HELP)
 @click.option("--point", type=click.IntRange(min=0), default=None,
               help="Run this design point of an experiment with a [design] (its index in "
-                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
+                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several "
+                   "(default: the one run).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=table_output,
               help="Write the recorded series to this file, in the format of its extension: .parquet, .csv or "
                    ".feather/.arrow (Arrow IPC), with every column's unit and the run's provenance (system, "

@@ -18,7 +18,8 @@ from .simulate import SET_HELP, design_point
 @click.option("--set", "sets", multiple=True, metavar="COMP.PARAM=VALUE", callback=parse_sets, help=SET_HELP)
 @click.option("--point", type=click.IntRange(min=0), default=None,
               help="Export this design point of an experiment with a [design] (its index in "
-                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several.")
+                   "`windquad run-campaign EXPERIMENT --dry-run`); required when the design has several "
+                   "(default: the one run).")
 def export_ssp(experiment: Path, out: Path, sets: dict[str, Any], point: int | None) -> None:
     """Write the system of EXPERIMENT as an SSP archive.
 
