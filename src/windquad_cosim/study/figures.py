@@ -370,14 +370,14 @@ def gust_figure(rg: pd.DataFrame) -> Figure:
         ax[0, 0].plot(part["wind.gust_y"], part["max_pos_error_ss"], marker="o", label=f"K_s = {ks:g}")
         ax[0, 1].plot(part["wind.gust_y"], part["settling_time"], marker="o", label=f"K_s = {ks:g}")
     never = done[done["settling_time"].isna()]
-    if len(never):
-        text = "no point: never back within 0.2 m before the run ends, for " + "; ".join(
-            f"K_s = {ks:g} at gust {', '.join(f'{g:g}' for g in part['wind.gust_y'])} m/s"
-            for ks, part in never.groupby("controller.K_s_x"))
-        ax[0, 1].text(0.02, 0.98, "\n".join(textwrap.wrap(text, 48)), transform=ax[0, 1].transAxes,
-                      ha="left", va="top", fontsize=7, color="C3")
+    note = ""
+    if len(never):  # said under the panel, where the points are missing
+        note = "\n" + "\n".join(textwrap.wrap("no point: never back within 0.2 m before the run ends, for " + "; ".join(
+            f"K_s = {ks:g} at {', '.join(f'{g:g}' for g in part['wind.gust_y'])} m/s"
+            for ks, part in never.groupby("controller.K_s_x")), 70))
     ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
-    ax[0, 1].set(xlabel="gust amplitude [m/s]", ylabel="settling time [s]", title="back within 0.2 m after the gust")
+    ax[0, 1].set(ylabel="settling time [s]", title="back within 0.2 m after the gust")
+    ax[0, 1].set_xlabel("gust amplitude [m/s]" + note, fontsize=9 if note else None)
     for a in ax[0]:
         a.legend(fontsize=8)
     fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
