@@ -267,7 +267,11 @@ class NativeLoop:
 def main() -> None:
     """python -m windquad_cosim.master.kernel: build the kernel (make kernel)."""
     try:
-        print(build())
+        cc = compiler()
+        before = set(kernel_dir().glob("wqkernel-*.so")) if kernel_dir().is_dir() else set()
+        target = build()
+        if cc is not None and target not in before:  # quiet when up to date, as make fmus is
+            print(f"built {target}")
     except KernelUnavailable as exc:
         print(f"the native kernel is not built: {exc}; the Python loop runs instead")
 
