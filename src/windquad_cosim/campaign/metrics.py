@@ -59,6 +59,29 @@ METRICS = (
     Metric("saturation_fraction", "1", "fraction of the recorded rows with |tau_psi| at tau_max"),
     Metric("tau_total_variation_rate", "N.m/s", "chattering: total variation of tau_psi, sum |tau[k+1] - tau[k]|, "
            "per second of the run"),
+    # the full vehicle (docs/vehicle.md): NaN for the kinematic plant, which records none of these columns
+    Metric("max_tilt", "rad", "largest tilt of the body z axis from vertical, acos(cos phi cos theta) of "
+           "plant.phi, plant.theta (full vehicle)"),
+    Metric("max_altitude_deviation", "m", "largest |z - z(0)| of plant.z: how well the autopilot holds the "
+           "start altitude (full vehicle)"),
+    Metric("tilt_limited_fraction", "1", "fraction of the recorded rows with the autopilot's tilt limit active "
+           "(autopilot.tilt_limited)"),
+    Metric("rotor_limited_fraction", "1", "fraction of the recorded rows with a rotor command outside "
+           "[0, omega_max] before the yaw cut (autopilot.rotor_limited)"),
+    Metric("yaw_cut_fraction", "1", "fraction of the recorded rows in which the mixer kept less than 99 % of "
+           "tau_psi (autopilot.yaw_moment against controller.tau_psi): the heading loop short of torque"),
+    Metric("max_sideslip", "rad", "largest |beta|, beta = atan2(va . e_l, va . e_f) the angle of the horizontal "
+           "air-relative velocity (plant.va_x, va_y) off the heading psi; the R-plane model has beta = 0. A step "
+           "in the wind steps beta at once (docs/vehicle.md section 5)"),
+    Metric("rms_sideslip_ss", "rad", "RMS of the side-slip beta once the transient is over", "t >= transient"),
+    Metric("rms_airspeed_error_ss", "m/s", "RMS of v_q - v_a, the commanded airspeed (controller.v_q) against "
+           "the airspeed along the heading (plant.v_a); 0 on the kinematic plant without lag", "t >= transient"),
+    Metric("max_rplane_diff", "m", "largest plane-position difference |(x, y) - (x_k, y_k)| between the plant "
+           "and its kinematic twin (kinematic.x, kinematic.y: the same controller and wind on the kinematic "
+           "plant, systems/windquad_6dof_twin.toml)"),
+    Metric("rms_rplane_diff", "m", "RMS of the plane-position difference to the kinematic twin"),
+    Metric("kinematic_rms_pos_error_ss", "m", "RMS of the kinematic twin's position error |(x_k, y_k) - "
+           "(x_d, y_d)| once the transient is over", "t >= transient"),
 )
 METRIC_NAMES = tuple(m.name for m in METRICS)
 METRIC_BY_NAME = {m.name: m for m in METRICS}
@@ -134,7 +157,50 @@ def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) ->
         out["tau_total_variation_rate"] = float(np.abs(np.diff(tau)).sum() / span) if span > 0 else math.nan
     if vq is not None:
         out["rms_v_q"] = _rms(vq)
+    out.update(_vehicle_metrics(df, settings, ss))
     return out
+
+
+def _fraction(flag: np.ndarray | None) -> float:
+    return float(np.mean(flag > 0.5)) if flag is not None else math.nan
+
+
+def _vehicle_metrics(df: pd.DataFrame, settings: MetricSettings, ss: np.ndarray) -> dict[str, float]:
+    """The full vehicle's metrics (docs/vehicle.md), each where its columns were recorded."""
+    out: dict[str, float] = {}
+    phi, theta = _col(df, "plant.phi"), _col(df, "plant.theta")
+    if phi is not None and theta is not None:
+        out["max_tilt"] = float(np.arccos(np.clip(np.cos(phi) * np.cos(theta), -1.0, 1.0)).max())
+    z = _col(df, "plant.z")
+    if z is not None:
+        out["max_altitude_deviation"] = float(np.abs(z - z[0]).max())
+    out["tilt_limited_fraction"] = _fraction(_col(df, "autopilot.tilt_limited"))
+    out["rotor_limited_fraction"] = _fraction(_col(df, "autopilot.rotor_limited"))
+    tau, kept = _col(df, "controller.tau_psi"), _col(df, "autopilot.yaw_moment")
+    if tau is not None and kept is not None:
+        out["yaw_cut_fraction"] = float(np.mean(np.abs(kept) < 0.99 * np.abs(tau)))
+    psi, vax, vay = _col(df, "plant.psi"), _col(df, "plant.va_x"), _col(df, "plant.va_y")
+    if psi is not None and vax is not None and vay is not None:
+        beta = sideslip(vax, vay, psi)
+        out.update(max_sideslip=float(np.abs(beta).max()), rms_sideslip_ss=_rms(beta[ss]))
+    vq, va = _col(df, "controller.v_q"), _col(df, "plant.v_a")
+    if vq is not None and va is not None:
+        out["rms_airspeed_error_ss"] = _rms((vq - va)[ss])
+    x, y, xk, yk = (_col(df, n) for n in ("plant.x", "plant.y", "kinematic.x", "kinematic.y"))
+    if all(v is not None for v in (x, y, xk, yk)):
+        d = np.hypot(x - xk, y - yk)
+        out.update(max_rplane_diff=float(d.max()), rms_rplane_diff=_rms(d))
+    xd, yd = _col(df, "reference.x_d"), _col(df, "reference.y_d")
+    if all(v is not None for v in (xk, yk, xd, yd)):
+        out["kinematic_rms_pos_error_ss"] = _rms(np.hypot(xk - xd, yk - yd)[ss])
+    return out
+
+
+def sideslip(va_x: np.ndarray, va_y: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """The side-slip beta [rad]: the angle of the horizontal air-relative velocity
+    off the heading e_f = (cos psi, sin psi), positive to the left (towards e_l)."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.arctan2(-va_x * s + va_y * c, va_x * c + va_y * s)
 
 
 METRICS_DOC = Path("docs") / "metrics.md"  # relative to the project root
