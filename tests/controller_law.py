@@ -39,7 +39,7 @@ DEFAULTS = {  # docs/model.md section 5
     "phi": 0.2, "eps": 0.25, "omega_f": 20.0, "tau_max": 50.0, "I_z": 1.0, "h_c": 0.01,
     "w_hat_x0": 0.0, "w_hat_y0": 0.0,
     "adaptive": True, "sliding": True, "heading_ff": True, "bidirectional": False,
-    "freeze_on_saturation": False,  # VEHICLE.md section 2: anti-wind-up behind the full vehicle's autopilot
+    "freeze_on_saturation": False,  # docs/vehicle.md section 2: anti-wind-up behind the full vehicle's autopilot
 }
 INPUTS = ("x", "y", "psi", "r", "x_d", "y_d", "vx_d", "vy_d", "ax_d", "ay_d")
 VEHICLE_INPUTS = ("saturated",)  # from the full vehicle's autopilot; 0 when not connected

@@ -383,7 +383,7 @@ def test_interface(ctrl):
 
 
 def test_adaptation_freezes_while_the_autopilot_saturates_only_when_asked(ctrl):
-    """freeze_on_saturation (VEHICLE.md section 2): W_hat holds while the input
+    """freeze_on_saturation (docs/vehicle.md section 2): W_hat holds while the input
     saturated is 1, adapts otherwise; off (the default) the input is ignored."""
     rng = random.Random(16)
     h = 0.01

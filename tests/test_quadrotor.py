@@ -1,5 +1,5 @@
-"""The rigid-body `quadrotor` plant FMU (VEHICLE.md section 1) against RotorPy's
-Multirotor (VEHICLE.md section 4): the same Hummingbird parameters, the same
+"""The rigid-body `quadrotor` plant FMU (docs/vehicle.md section 1) against RotorPy's
+Multirotor (docs/vehicle.md section 3): the same Hummingbird parameters, the same
 rotor speed commands and winds, both held over each communication step.
 
 RotorPy integrates with RK45 at rtol 1e-10; the FMU with RK4 at its default

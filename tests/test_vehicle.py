@@ -1,4 +1,4 @@
-"""The full vehicle (VEHICLE.md sections 2 and 5): the autopilot alone, and the
+"""The full vehicle (docs/vehicle.md sections 2 and 6): the autopilot alone, and the
 paper's controller flying the rigid-body quadrotor through it
 (experiments/systems/windquad_6dof.toml)."""
 

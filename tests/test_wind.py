@@ -319,7 +319,7 @@ def test_dryden_standard_deviation_and_autocorrelation(path):
     assert abs(cross) < 5 * math.sqrt(np.sum(_autocorrelation(rho_u) * _autocorrelation(rho_v)) / n)
 
 
-# -- the vertical component (VEHICLE.md: the full vehicle sees 3-D wind) -------
+# -- the vertical component (docs/vehicle.md section 1: the full vehicle sees 3-D wind) -------
 
 def run_xyz(path, n: int, h: float = 0.01, **params) -> np.ndarray:
     with FmuDriver(path) as d:

@@ -1,4 +1,4 @@
-/* The rigid-body quadrotor's geometry and aerodynamics (VEHICLE.md section 1),
+/* The rigid-body quadrotor's geometry and aerodynamics (docs/vehicle.md section 1),
  * shared by the plant (models/quadrotor) and the autopilot's aerodynamic
  * feed-forward (models/autopilot), so that the autopilot predicts exactly the
  * force the plant applies. A model lists it in model.toml ([model] uses =

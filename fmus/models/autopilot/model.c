@@ -1,4 +1,4 @@
-/* Autopilot, VEHICLE.md section 2: the cascade that makes the rigid body an
+/* Autopilot, docs/vehicle.md section 2: the cascade that makes the rigid body an
  * R-plane vehicle. At each sample (start_time + k h_a, outputs held between):
  *   altitude   a_z = k_pz (z_d - z) - k_dz vz
  *   airspeed   e_f = (cos psi, sin psi, 0), e_l = (-sin psi, cos psi, 0), va the air-relative velocity:

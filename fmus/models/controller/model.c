@@ -54,7 +54,7 @@ void law_sample(Variables *v, LawState *c, bool fresh) {
     v->s_x = S[0];
     v->s_y = S[1];
 
-    /* anti-wind-up (VEHICLE.md section 2): no adaptation while the autopilot saturates, if asked */
+    /* anti-wind-up (docs/vehicle.md section 2): no adaptation while the autopilot saturates, if asked */
     if (v->adaptive && !(v->freeze_on_saturation && v->saturated > 0.5))
         for (i = 0; i < 2; i++) c->w_hat[i] += v->h_c * Lambda[i] * S[i];
 }

@@ -1,4 +1,4 @@
-/* Rigid-body quadrotor, VEHICLE.md section 1: the equations and nothing else.
+/* Rigid-body quadrotor, docs/vehicle.md section 1: the equations and nothing else.
  * The model is that of RotorPy's Multirotor (aero on, no ground): thrust
  * k_eta Om^2 plus translational lift k_h (v_x^2 + v_y^2) at each hub, rotor drag
  * -Om diag(k_d, k_d, k_z) v_i at each hub (its z part is the induced inflow),

@@ -1,6 +1,6 @@
 /* Wind, docs/model.md sections 2 and 6: W = W_o + Delta_W + W_turb + W_gust per axis
  * (paper eqs. 11-13 plus a 1-cosine gust and Dryden turbulence, MIL-F-8785C),
- * and a vertical component (VEHICLE.md): its own gust and Dryden filter, 0 by default.
+ * and a vertical component (docs/vehicle.md section 1): its own gust and Dryden filter, 0 by default.
  * The deterministic parts are closed forms of t; only the turbulence has state. */
 #include <math.h>
 
