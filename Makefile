@@ -6,6 +6,9 @@ FMU_DIR := build/fmus
 WQ     := $(VENV)/bin/windquad
 # the paper reproduction (experiments/*.toml), in the order their report reads them
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
+# the full-vehicle study (study/vehicle.py, docs/vehicle.md section 6): its section of the same report;
+# run without their own report.html (`windquad report results/<name>` writes one), for time
+VEHICLE_CAMPAIGNS := vehicle_trim vehicle_line vehicle_sinusoid vehicle_sign_vs_tanh vehicle_envelope
 
 .DEFAULT_GOAL := help
 .PHONY: help venv libtbb fmus test test-fast run-campaign accuracy bench clean
@@ -41,8 +44,9 @@ test: fmus ## run the whole test suite (slow tests included)
 test-fast: fmus ## run the tests not marked slow
 	$(PY) -m pytest -m "not slow"
 
-run-campaign: fmus ## run the paper reproduction campaigns and the step-size study; writes results/reproduction.html
+run-campaign: fmus ## run the paper reproduction and full-vehicle campaigns and the step-size study; writes results/reproduction.html
 	@for c in $(CAMPAIGNS); do $(WQ) run-campaign experiments/$$c.toml || exit 1; done
+	@for c in $(VEHICLE_CAMPAIGNS); do $(WQ) run-campaign experiments/$$c.toml --no-report || exit 1; done
 	$(WQ) run-campaign experiments/step_size_study.toml
 	$(WQ) accuracy results/step_size_study
 	$(WQ) reproduce results

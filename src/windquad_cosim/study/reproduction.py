@@ -48,6 +48,8 @@ class Claim:
 class Results:
     """The campaigns' runs tables and series, by campaign name."""
 
+    speed, eps = V, EPS  # the scenarios' reference speed and heading-loop eps (study/vehicle.py flies others)
+
     def __init__(self, results_dir: Path):
         self.dir = Path(results_dir)
         missing = [c for c in CAMPAIGNS if not (self.dir / c / "runs.parquet").exists()]
@@ -112,7 +114,7 @@ def _straight_line_claims(r: Results) -> list[Claim]:
                      "both below 0.05 m/s (2 % of |W_o|)" if ok else "not below 0.05 m/s at both times"))
     # -- 3: heading not zero, so as to compensate crosswind (fig. 7)
     psi_b, psi_a = window(sa, 15, 20)["plant.psi"].mean(), window(sa, 35, 40.01)["plant.psi"].mean()
-    crab_b, crab_a = math.atan2(2.0, V - 2.5), math.atan2(-2.0, V + 3.0)  # v_a (cos, sin) psi = (V - w_x, -w_y)
+    crab_b, crab_a = math.atan2(2.0, r.speed - 2.5), math.atan2(-2.0, r.speed + 3.0)  # (V - w_x, -w_y)
     ok = abs(psi_b - crab_b) < 0.01 and abs(psi_a - crab_a) < 0.01
     out.append(Claim(3, "4.1, fig. 7", "The heading is not zero: the vehicle crabs to compensate the crosswind.",
                      f"mean heading {psi_b:.4f} rad (15-20 s) and {psi_a:.4f} rad (35-40 s); the crab angle "
@@ -160,7 +162,7 @@ def _sinusoid_claims(r: Results) -> list[Claim]:
                      "(W_hat' = Lambda S) nearly stops, so the estimate converges more slowly"
                      if verdict != REPRODUCED else "lower with sliding mode on both measures"))
     # -- 7: heading rate within its bound (fig. 11)
-    gamma = 1.0 / EPS
+    gamma = 1.0 / r.eps
     e_r = sm.max_heading_rate_error
     after = window(r.series("paper_sinusoid", sm), 1.0, 1e9)
     e_r_late = float(np.abs(after["controller.e_r"]).max())
@@ -279,21 +281,31 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
     """results_dir/reproduction.md and .html from the campaigns' results."""
     r = Results(results_dir)
     items = claims(r)
+    from .vehicle import vehicle_section  # the full vehicle, when its campaigns have run (study/vehicle.py)
+
+    vehicle = vehicle_section(Path(results_dir))
+    header = ["#", "paper section", "claim", "measured", "verdict", "reason"]
+    rows = [[str(c.number), c.where, c.claim, c.measured, c.verdict, c.reason] for c in items]
+    if vehicle is not None:
+        items = items + [c for c in vehicle.claims[("vehicle", "tuned")] if c.number == 10]
+        rows = [row + [vehicle.column(int(row[0]))] for row in rows]
+        rows.append(["10", items[-1].where, items[-1].claim, items[-1].measured, items[-1].verdict, items[-1].reason,
+                     vehicle.column(10)])
+        header.append("full vehicle, V = 6 m/s")
     blocks = [
         Heading(1, "Reproduction of Escareño et al., robust-adaptive quadrotor control under 2-D wind"),
         Para(f"{headline(items)}. Values of docs/model.md section 5; every number below is read from the "
              f"Parquet results in `{results_dir}/<campaign>/` of the campaigns "
              + ", ".join(f"`{c}`" for c in CAMPAIGNS) + "; `make run-campaign` runs them all again."),
         Heading(2, "Claims"),
-        Table(["#", "paper section", "claim", "measured", "verdict", "reason"],
-              [[str(c.number), c.where, c.claim, c.measured, c.verdict, c.reason] for c in items],
-              [True, False, False, False, False, False],
+        Table(header, rows, [True] + [False] * (len(header) - 1),
               ["" if c.verdict == REPRODUCED else "failed" for c in items]),
         *_accuracy_blocks(Path(results_dir)),
         Heading(2, "The paper's figures, drawn again"),
         Para("Each figure uses the run named in its caption; the per-campaign reports "
              "(`<campaign>/report.html`) show every run."),
         *_figures(r),
+        *(vehicle.blocks if vehicle is not None else []),
         Heading(2, "Campaigns"),
         Bullets([f"`{c}`: {len(r.runs[c])} runs, "
                  f"{int((r.runs[c].status == 'completed').sum())} completed; report `{c}/report.html`"
