@@ -13,8 +13,9 @@ from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.metrics import compute_metrics
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
 from windquad_cosim.paths import project_root
+from windquad_cosim.study import reproduction, vehicle
 from windquad_cosim.study.reproduction import NOT, REPRODUCED
-from windquad_cosim.study.vehicle import PHI, as_kinematic, vehicle_section
+from windquad_cosim.study.vehicle import PHI, ClaimKit, as_kinematic, vehicle_section
 
 REPO_ROOT = project_root()
 VEHICLE_ONLY = ("max_tilt", "max_altitude_deviation", "tilt_limited_fraction", "rotor_limited_fraction",
@@ -97,8 +98,12 @@ def vehicle_results(tmp_path_factory):
 
 @pytest.mark.slow
 def test_vehicle_claims_from_the_campaigns(vehicle_results):
-    study = vehicle_section(vehicle_results)
+    kit = ClaimKit(reproduction.Claim, reproduction._straight_line_claims, reproduction._sinusoid_claims,
+                   reproduction._chattering_claim)
+    study = vehicle_section(vehicle_results, kit)
     assert study is not None
+    assert (vehicle.REPRODUCED, vehicle.PARTLY, vehicle.NOT) == (reproduction.REPRODUCED, reproduction.PARTLY,
+                                                                 reproduction.NOT)
     for key, items in study.claims.items():
         assert [c.number for c in items] == list(range(1, 11 if key[0] == "vehicle" else 10)), key
         assert all(c.measured and c.reason for c in items)

@@ -281,9 +281,10 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
     """results_dir/reproduction.md and .html from the campaigns' results."""
     r = Results(results_dir)
     items = claims(r)
-    from .vehicle import vehicle_section  # the full vehicle, when its campaigns have run (study/vehicle.py)
+    from .vehicle import ClaimKit, vehicle_section  # the full vehicle, when its campaigns have run
 
-    vehicle = vehicle_section(Path(results_dir))
+    vehicle = vehicle_section(Path(results_dir), ClaimKit(Claim, _straight_line_claims, _sinusoid_claims,
+                                                          _chattering_claim))
     header = ["#", "paper section", "claim", "measured", "verdict", "reason"]
     rows = [[str(c.number), c.where, c.claim, c.measured, c.verdict, c.reason] for c in items]
     if vehicle is not None:

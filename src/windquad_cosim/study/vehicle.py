@@ -12,12 +12,13 @@ of the campaigns VEHICLE_CAMPAIGNS (experiments/vehicle_*.toml).
 - the envelope: V x wind magnitude x wind kind, where the controller tracks and, where it
   does not, which limit is active (tilt, rotors, the heading loop's torque).
 
-vehicle_section(results_dir) gives the report's blocks and the claims, or None when the
-campaigns have not been run."""
+vehicle_section(results_dir, kit) gives the report's blocks and the claims, or None when the
+campaigns have not been run; the reproduction lends it its claim functions (ClaimKit)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,16 +30,6 @@ from ..campaign.metrics import MetricSettings, compute_metrics, sideslip
 from ..errors import StudyError
 from .document import Block, Heading, Image, Para, Table, figure_png
 from .figures import position_error
-from .reproduction import (
-    NOT,
-    PARTLY,
-    REPRODUCED,
-    Claim,
-    Results,
-    _chattering_claim,
-    _sinusoid_claims,
-    _straight_line_claims,
-)
 
 VEHICLE_CAMPAIGNS = ("vehicle_trim", "vehicle_line", "vehicle_sinusoid", "vehicle_sign_vs_tanh", "vehicle_envelope")
 SPEED = 6.0            # m/s: the paper's scenarios on the vehicle (inside the envelope)
@@ -56,6 +47,18 @@ AIRSPEED_RMS = 0.5     # m/s
 _PAPER_TO_VEHICLE = {"paper_straight_line": "vehicle_line", "paper_sinusoid": "vehicle_sinusoid",
                      "paper_sign_vs_tanh": "vehicle_sign_vs_tanh"}
 PLANTS = ("vehicle", "kinematic")   # the full vehicle, its kinematic twin
+REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"   # the reproduction's verdicts
+
+
+@dataclass
+class ClaimKit:
+    """What the reproduction lends this study: its Claim type and its claim functions
+    (study/reproduction.py passes them; importing it here would close an import circle)."""
+
+    claim: type
+    straight_line: Callable     # claims 1 to 3 of a Results-like object
+    sinusoid: Callable          # claims 4 to 7
+    chattering: Callable        # claim 9
 
 
 def _read_runs(results_dir: Path, campaign: str) -> pd.DataFrame:
@@ -81,14 +84,14 @@ def as_kinematic(df: pd.DataFrame) -> pd.DataFrame:
     return df.drop(columns=own).rename(columns=renamed)
 
 
-class TwinResults(Results):
-    """The vehicle campaigns seen through the reproduction's Results, so that its claim
-    functions run unchanged: paper_straight_line is vehicle_line, paper_sinusoid
+class TwinResults:
+    """The vehicle campaigns seen as the reproduction's Results (the same run, series,
+    runs, speed, eps), so that its claim functions run unchanged: paper_straight_line is vehicle_line, paper_sinusoid
     vehicle_sinusoid, paper_sign_vs_tanh vehicle_sign_vs_tanh; runs of one boundary layer
     (phi, the tanh run of claim 9 included) and of one plant (the full vehicle, or the
     kinematic twin, whose metrics are computed here from its columns)."""
 
-    def __init__(self, results_dir: Path, phi: float, plant: str = "vehicle"):  # noqa: D107 (no super().__init__)
+    def __init__(self, results_dir: Path, phi: float, plant: str = "vehicle"):
         self.dir, self.phi, self.plant = Path(results_dir), phi, plant
         self.speed, self.eps = SPEED, EPS
         self.runs = {}
@@ -121,9 +124,21 @@ class TwinResults(Results):
         return pd.DataFrame(rows)
 
     def run(self, campaign: str, **where) -> pd.Series:
+        """The one completed run of campaign with the given values (comp__param=value), as Results.run."""
         if campaign == "paper_sign_vs_tanh" and where.get("controller__phi") == 0.2:
             where = {**where, "controller__phi": self.phi}   # claim 9's tanh run: this boundary layer
-        return super().run(campaign, **where)
+        runs = self.runs[campaign]
+        where_file = self.dir / _PAPER_TO_VEHICLE[campaign] / "runs.parquet"
+        mask = runs.status == "completed"
+        for key, value in where.items():
+            column = key.replace("__", ".")
+            if column not in runs.columns:
+                raise StudyError(f"{where_file}: no column {column}")
+            mask &= runs[column] == value
+        found = runs[mask]
+        if len(found) != 1:
+            raise StudyError(f"{where_file}: {len(found)} completed runs match {where}, expected one")
+        return found.iloc[0]
 
     def series(self, campaign: str, run: pd.Series) -> pd.DataFrame:
         df = _series(self.dir, _PAPER_TO_VEHICLE[campaign], run.run_id)
@@ -250,7 +265,7 @@ def overlay_figure(df: pd.DataFrame, title: str) -> Figure:
 
 @dataclass
 class VehicleStudy:
-    claims: dict[tuple[str, str], list[Claim]]   # (plant, tuning) -> claims 1 to 10
+    claims: dict[tuple[str, str], list]   # (plant, tuning) -> the reproduction's Claims 1 to 10
     envelope: pd.DataFrame
     blocks: list[Block]
 
@@ -261,7 +276,7 @@ class VehicleStudy:
             else v["paper"]
 
 
-def _envelope_claim(env: pd.DataFrame, tuning: str, plant: str) -> Claim:
+def _envelope_claim(kit: ClaimKit, env: pd.DataFrame, tuning: str, plant: str):
     """Claim 8 on the envelope's line: tracking holds up to 40 % of V (every wind kind)."""
     part = env[env.tuning == tuning].copy()
     part["frac"] = (part.W / part.V).round(2)   # 3.61 / 9 is 40 %
@@ -271,7 +286,7 @@ def _envelope_claim(env: pd.DataFrame, tuning: str, plant: str) -> Claim:
     failing = part.frac[~holds]
     below = part.frac[part.frac < failing.min()] if len(failing) else part.frac
     up_to = f"holds up to {below.max():.0%} of V" if len(below) else f"fails from {failing.min():.0%} of V on"
-    return Claim(8, "5", "Tracking holds under static/varying wind up to 40 % of the vehicle's speed.",
+    return kit.claim(8, "5", "Tracking holds under static/varying wind up to 40 % of the vehicle's speed.",
                  f"envelope line (V = 3, 6, 9 m/s; sustained static, varying, Dryden wind): worst RMS error after "
                  f"10 s {err[within].max():.3f} m at |W| <= 40 % of V ({int(within.sum())} runs); {up_to}; "
                  f"{int((~holds).sum())} of {len(part)} runs fail",
@@ -280,7 +295,7 @@ def _envelope_claim(env: pd.DataFrame, tuning: str, plant: str) -> Claim:
                  "|W| <= 40 % of V")
 
 
-def _rplane_claim(env: pd.DataFrame, tuning: str, line: pd.Series, sinus: pd.Series) -> Claim:
+def _rplane_claim(kit: ClaimKit, env: pd.DataFrame, tuning: str, line: pd.Series, sinus: pd.Series):
     """Claim 10, the paper's section 2 premise, quantified on the envelope and the paper's scenarios."""
     part = env[env.tuning == tuning]
     inside = part[part.rplane]
@@ -291,7 +306,7 @@ def _rplane_claim(env: pd.DataFrame, tuning: str, line: pd.Series, sinus: pd.Ser
     outside = part[~part.rplane]
     where = "; fails at " + ", ".join(sorted({f"V = {r.V:g}, |W| = {r.W:.1f} ({r.kind})" for _, r in
                                               outside.iterrows()})[:6]) if len(outside) else ""
-    return Claim(10, "2", "The R-plane assumption holds: attitude and altitude are fast enough for the vehicle "
+    return kit.claim(10, "2", "The R-plane assumption holds: attitude and altitude are fast enough for the vehicle "
                  "to fly at the commanded airspeed along its heading (the kinematic model).",
                  f"RMS plane-position difference to the kinematic twin {line.rms_rplane_diff:.3f} m on the line, "
                  f"{sinus.rms_rplane_diff:.3f} m on the sinusoid (max {line.max_rplane_diff:.2f}, "
@@ -306,18 +321,18 @@ def _rplane_claim(env: pd.DataFrame, tuning: str, line: pd.Series, sinus: pd.Ser
                  "|W| <= 40 % of V")
 
 
-def _claims(results_dir: Path, env: pd.DataFrame) -> dict[tuple[str, str], list[Claim]]:
+def _claims(kit: ClaimKit, results_dir: Path, env: pd.DataFrame) -> dict[tuple[str, str], list]:
     out = {}
     for tuning, phi in PHI.items():
         for plant in PLANTS:
             r = TwinResults(results_dir, phi, plant)
-            items = _straight_line_claims(r) + _sinusoid_claims(r) + [_envelope_claim(env, tuning, plant),
-                                                                      _chattering_claim(r)]
+            items = kit.straight_line(r) + kit.sinusoid(r) + [_envelope_claim(kit, env, tuning, plant),
+                                                              kit.chattering(r)]
             if plant == "vehicle":
                 v = TwinResults(results_dir, phi, "vehicle")
                 line = v.run("paper_straight_line", controller__adaptive=True)
                 sinus = v.run("paper_sinusoid", wind__a_x=1.0, controller__sliding=True)
-                items.append(_rplane_claim(env, tuning, line, sinus))
+                items.append(_rplane_claim(kit, env, tuning, line, sinus))
             out[(plant, tuning)] = items
     return out
 
@@ -337,13 +352,13 @@ def _trim_rows(results_dir: Path) -> list[list[str]]:
     return rows
 
 
-def vehicle_section(results_dir: Path) -> VehicleStudy | None:
+def vehicle_section(results_dir: Path, kit: ClaimKit) -> VehicleStudy | None:
     """The report's full-vehicle section, or None when no vehicle campaign has results."""
     results_dir = Path(results_dir)
     if not any((results_dir / c / "runs.parquet").exists() for c in VEHICLE_CAMPAIGNS):
         return None
     env = envelope_table(results_dir)
-    claims = _claims(results_dir, env)
+    claims = _claims(kit, results_dir, env)
     blocks: list[Block] = [
         Heading(2, "The full vehicle: does the R-plane assumption hold?"),
         Para("The paper's controller, unchanged, flying the rigid-body Hummingbird (`quadrotor`) through the "
@@ -368,7 +383,7 @@ def vehicle_section(results_dir: Path) -> VehicleStudy | None:
     return VehicleStudy(claims, env, blocks)
 
 
-def _claims_blocks(claims: dict[tuple[str, str], list[Claim]]) -> list[Block]:
+def _claims_blocks(claims: dict[tuple[str, str], list]) -> list[Block]:
     numbers = [c.number for c in claims[("vehicle", "paper")]]
     rows = []
     for n in numbers:
