@@ -19,10 +19,12 @@ the interface check."""
 
 from __future__ import annotations
 
+import copy
 import difflib
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,9 +32,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import SystemDescriptionError
-from ..master.checks import check_system
+from ..master.checks import check_system, float_interval, structural_values, value_problem
+from ..master.provenance import effective_values, setting_values, typed_value
 from ..master.schema import INTEGER, NUMBER, STRING, SYSTEM, VALUE, ListOf, MapOf, Table
-from ..master.system import MasterSettings, SystemSpec, merge, parse_system, read_toml
+from ..master.system import MasterSettings, SystemSpec, parse_system, read_toml
 from .folder import check_name
 from .metrics import MetricSettings
 
@@ -52,15 +55,44 @@ EXPERIMENT = SYSTEM.extended(
 )
 
 
-@dataclass
 class Run:
-    index: int
-    run_id: str
-    values: dict[str, Any]          # the design's values for this run (comp.param -> value)
-    replicate: int
-    data: dict                      # the merged system description of this run
-    spec: SystemSpec
-    fmu_sha256: dict[str, str] = field(default_factory=dict)
+    """One run of an experiment: its design values, its id, and (computed when
+    asked, never stored: a design may hold 100,000 runs) its merged system
+    description `data` and its parsed `spec`. The runs of one structure (the same
+    FMUs, step multiples, master settings and recording) share one _Shared."""
+
+    __slots__ = ("index", "run_id", "values", "replicate", "fmu_sha256", "_shared", "_at")
+
+    def __init__(self, index: int, run_id: str, values: dict[str, Any], replicate: int, shared: "_Shared",
+                 at: int) -> None:
+        self.index = index
+        self.run_id = run_id
+        self.values = values          # the design's values for this run (comp.param -> value)
+        self.replicate = replicate
+        self.fmu_sha256 = shared.fmu_sha256
+        self._shared = shared
+        self._at = at                 # the position in the design (before equal runs are dropped)
+
+    @property
+    def data(self) -> dict:
+        """The merged system description of this run (shares unchanged tables with the experiment's: read only)."""
+        return _apply(self._shared.data, self.values)
+
+    @property
+    def spec(self) -> SystemSpec:
+        return parse_system(self.data, f"{self._shared.source} {_where(self._at, self.values)}".rstrip())
+
+    @property
+    def fmu_paths(self) -> dict[str, Path]:
+        """component -> its FMU file, in component order."""
+        return self._shared.fmu_paths
+
+    def effective_values(self) -> dict[str, Any]:
+        """Every effective value (master/provenance.py effective_values and setting_values)."""
+        return self._shared.effective_values(self)
+
+    def __repr__(self) -> str:
+        return f"Run(index={self.index}, run_id={self.run_id!r}, values={self.values!r})"
 
 
 @dataclass
@@ -89,9 +121,21 @@ def _nested(key: str, value: Any) -> dict:
 
 
 def _apply(data: dict, values: dict[str, Any]) -> dict:
+    """data with values set (master.system.merge's result, but the tables the
+    values leave alone are shared with data, not copied)."""
     out = data
     for key, value in values.items():
-        out = merge(out, _nested(key, value))
+        out = _overlay(out, _nested(key, value))
+    return out
+
+
+def _overlay(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _overlay(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
     return out
 
 
@@ -119,9 +163,19 @@ def _did_you_mean(name: str, choices) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def _samples(method: str, ranges: dict[str, list], n: int, seed: int, problems: list[str]) -> list[dict]:
-    from scipy.stats import qmc
+def latin_hypercube(n: int, d: int, seed: int) -> np.ndarray:
+    """scipy.stats.qmc.LatinHypercube(d=d, seed=seed).random(n), the same numbers
+    (scramble, no optimisation; tests/test_designs.py compares them), without
+    importing scipy.stats (about 1.5 s)."""
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(size=(n, d))
+    perms = np.tile(np.arange(1, n + 1), (d, 1))
+    for i in range(d):
+        rng.shuffle(perms[i, :])
+    return (perms.T - samples) / n
 
+
+def _samples(method: str, ranges: dict[str, list], n: int, seed: int, problems: list[str]) -> list[dict]:
     keys = list(ranges)
     lows, highs = [], []
     for key in keys:
@@ -142,11 +196,14 @@ def _samples(method: str, ranges: dict[str, list], n: int, seed: int, problems: 
     if method == "random":
         unit = np.random.default_rng(seed).random((n, d))
     elif method == "lhs":
-        unit = qmc.LatinHypercube(d=d, seed=seed).random(n)
+        unit = latin_hypercube(n, d, seed)
     else:
+        from scipy.stats import qmc
+
         unit = qmc.Sobol(d=d, scramble=True, seed=seed).random(n)  # n not a power of 2 loses balance; scipy warns
-    points = qmc.scale(unit, lows, highs) if d else unit
-    return [{k: float(p[i]) for i, k in enumerate(keys)} for p in points]
+    # qmc.scale's arithmetic: sample * (upper - lower) + lower
+    points = unit * (np.array(highs) - np.array(lows)) + np.array(lows) if d else unit
+    return [dict(zip(keys, p)) for p in points.tolist()]
 
 
 def expand_design(design: dict, problems: list[str]) -> tuple[list[dict], list[str]]:
@@ -214,6 +271,11 @@ def expand_design(design: dict, problems: list[str]) -> tuple[list[dict], list[s
 def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
     """Content hash of what determines a run's result: every component's FMU
     (sha256) and values, the connections, the master settings and the recording."""
+    return hashlib.sha256(run_id_text(spec, fmu_sha256).encode()).hexdigest()[:16]
+
+
+def run_id_text(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
+    """The text run_id_of hashes."""
     content = {
         "components": {n: {"fmu": fmu_sha256[n], "values": c.parameters, "step_multiple": c.step_multiple,
                            **({"sampled": c.sampled} if c.sampled is not None else {})}  # it fixes the order
@@ -224,8 +286,7 @@ def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
         "record": [str(e) for e in spec.record],
         "interval": spec.output_interval,
     }
-    text = json.dumps(_normalised(content), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return json.dumps(_normalised(content), sort_keys=True, default=str)
 
 
 def _normalised(value):
@@ -357,12 +418,133 @@ def _check_setters(plan: _Plan, metric_raw: dict, settings: MetricSettings, prob
             problems.append(f"metrics.{key} must be a number, got {value!r}")
 
 
+def _where(at: int, values: dict) -> str:
+    """How messages name a run: 'run 3 (wind.w0_x=1.0, ...)'; '' for the one run of a file without a design."""
+    return f"run {at} ({', '.join(f'{k}={v!r}' for k, v in values.items())})" if values else ""
+
+
+# design keys that change a run's structure (its FMUs, time grid, recording); the others set plain values
+_STRUCTURAL = ("fmu", "step_multiple", "fmi_version")
+
+
+def _plain(key: str) -> bool:
+    comp, _, var = key.partition(".")
+    return comp not in ("master", "record") and var not in _STRUCTURAL
+
+
+_SLOT = "@@windquad-run-value-{}@@"
+
+
+class _Shared:
+    """What the runs of one structure share: the experiment's data, the FMUs, and
+    what the first run's full interface check leaves to check per run (the value
+    of each plain design key: value_problem, as check_system does) and the run
+    id's JSON text cut where those values go (run_id_of's text, hashed the same)."""
+
+    def __init__(self, data: dict, source: Path, spec: SystemSpec, fmus: dict, plain: list[str]) -> None:
+        self.data = data
+        self.source = source
+        self.fmu_paths = {n: c.fmu for n, c in spec.components.items()}
+        self.fmu_sha256 = {n: f.sha256 for n, f in fmus.items()}
+        self._spec = spec
+        self._base_values: dict[str, Any] | None = None
+        self.fast = all(self._checkable(k, spec, fmus) for k in plain)
+        order = {(n, k): (i, j) for i, (n, c) in enumerate(spec.components.items())
+                 for j, k in enumerate(c.parameters)}
+        self.checks = sorted(plain, key=lambda k: order.get(tuple(k.split(".", 1)), (1 << 30, 0)))
+        self._vars = {k: fmus[k.split(".", 1)[0]].variables.get(k.split(".", 1)[1]) for k in plain} \
+            if self.fast else {}
+        self._structural = {n: structural_values(spec, n, f) for n, f in fmus.items()}
+        self._quick = {k: float_interval(var, fmus[k.split(".", 1)[0]].md.fmiVersion)
+                       for k, var in self._vars.items()}
+        self._fmus = fmus
+        self._id_keys: list[str] = []
+        self._id_parts = [run_id_text(spec, self.fmu_sha256)]
+        self._id_head = None
+        if self.fast and plain:
+            self._cut_id_text(plain)
+
+    @staticmethod
+    def _checkable(key: str, spec: SystemSpec, fmus: dict) -> bool:
+        comp, _, name = key.partition(".")
+        var = fmus[comp].variables.get(name) if comp in fmus else None
+        return var is not None and var.causality != "structuralParameter"
+
+    def _cut_id_text(self, plain: list[str]) -> None:
+        """run_id_of's text with each plain key's value cut out."""
+        template = copy.copy(self._spec)
+        template.components = {n: copy.copy(c) for n, c in self._spec.components.items()}
+        for i, key in enumerate(plain):
+            comp, _, name = key.partition(".")
+            c = template.components[comp]
+            c.parameters = {**c.parameters, name: _SLOT.format(i)}
+        text = run_id_text(template, self.fmu_sha256)
+        slots = [json.dumps(_SLOT.format(i)) for i in range(len(plain))]
+        if any(text.count(slot) != 1 for slot in slots):
+            self.fast = False  # a value that looks like a slot: every run is checked in full
+            return
+        cuts = sorted((text.find(slot), len(slot), key) for slot, key in zip(slots, plain))
+        parts, last = [], 0
+        for at, width, _ in cuts:
+            parts.append(text[last:at])
+            last = at + width
+        self._id_parts = [*parts, text[last:]]
+        self._id_keys = [key for _, _, key in cuts]
+
+    def problems(self, values: dict) -> list[str]:
+        """check_system's problems of a run of this structure (its full check found none in the first)."""
+        out = []
+        for key in self.checks:
+            value, quick = values[key], self._quick[key]
+            if quick is not None and type(value) is float and quick[0] <= value <= quick[1]:
+                continue  # a finite float in range: value_problem would find nothing
+            comp, _, name = key.partition(".")
+            fmu = self._fmus[comp]
+            problem = value_problem(key, self._vars[key], values[key], fmu.md.fmiVersion,
+                                    self._structural[comp])
+            if problem:
+                out.append(problem)
+        return out
+
+    def run_id(self, values: dict) -> str:
+        if self._id_head is None:
+            self._id_head = hashlib.sha256(self._id_parts[0].encode())
+        pieces = []
+        for key, part in zip(self._id_keys, self._id_parts[1:]):
+            value = values[key]
+            # json.dumps writes a finite float as repr() does
+            text = repr(value) if type(value) is float and math.isfinite(value) else \
+                json.dumps(_normalised(value), sort_keys=True, default=str)
+            pieces += [text, part]
+        digest = self._id_head.copy()  # the text up to the first value is hashed once
+        digest.update("".join(pieces).encode())
+        return digest.hexdigest()[:16]
+
+    def effective_values(self, run: Run) -> dict[str, Any]:
+        if not self.fast:
+            spec = run.spec
+            return {**effective_values(spec, self._fmus), **setting_values(spec)}
+        if self._base_values is None:
+            self._base_values = {**effective_values(self._spec, self._fmus), **setting_values(self._spec)}
+        out = dict(self._base_values)
+        for key, value in run.values.items():
+            var = self._vars.get(key)
+            out[key] = typed_value(var, value) if var is not None else value
+        return out
+
+
 def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]:
-    """Every point x replicate as a checked Run; a run equal to an earlier one is dropped."""
+    """Every point x replicate as a checked Run; a run equal to an earlier one is dropped.
+    The first run of each structure goes through the full interface check; the
+    others of it only check their plain values (what else the check looks at
+    they share)."""
     base_seed = int(plan.seed)
     runs: list[Run] = []
     seen: dict[str, int] = {}
     counter = itertools.count()
+    plain = [k for k in plan.columns() if _plain(k)]
+    structural = [k for k in plan.columns() if not _plain(k)]
+    structures: dict[str, _Shared] = {}
     for point in plan.points:
         for rep in range(plan.replicates):
             values = dict(point)
@@ -370,26 +552,39 @@ def _runs(path: Path, data: dict, plan: _Plan, problems: list[str]) -> list[Run]
                 values[target] = point[source]
             if plan.replicates > 1:
                 values[plan.seed_param] = base_seed * 1000 + rep + 1
-            run_data = _apply(data, values)
             index = next(counter)
-            # the file alone names an experiment without a design: it is its one run
-            where = f"run {index} ({', '.join(f'{k}={v!r}' for k, v in values.items())})" if values else ""
-            try:
-                spec = parse_system(run_data, f"{path} {where}".rstrip())
-            except SystemDescriptionError as exc:
-                problems.extend(f"{where}: {p}" if where else p for p in exc.problems)
-                continue
-            run_problems, fmus = check_system(spec)
+            structure = json.dumps([values[k] for k in structural], default=str) if structural else ""
+            shared = structures.get(structure)
+            if shared is not None:
+                run_problems, rid = shared.problems(values), None
+            else:
+                run_problems, shared, rid = _full_check(path, data, values, index, plain)
+                if shared is not None and shared.fast:
+                    structures[structure] = shared
             if run_problems:
+                where = _where(index, values)
                 problems.extend(f"{where}: {p}" if where else p for p in run_problems)
                 continue
-            shas = {n: f.sha256 for n, f in fmus.items()}
-            rid = run_id_of(spec, shas)
+            rid = rid or shared.run_id(values)
             if rid in seen:
                 continue  # the same run twice (e.g. a swept value equal to another): run it once
             seen[rid] = len(runs)
-            runs.append(Run(index=len(runs), run_id=rid, values=values, replicate=rep, data=run_data, spec=spec,
-                            fmu_sha256=shas))
+            runs.append(Run(len(runs), rid, values, rep, shared, index))
             if len(problems) > 20:
                 break
     return runs
+
+
+def _full_check(path: Path, data: dict, values: dict, index: int,
+                plain: list[str]) -> tuple[list[str], _Shared | None, str | None]:
+    """A run parsed and fully checked: (problems, its _Shared, its run id)."""
+    where = _where(index, values)
+    try:
+        spec = parse_system(_apply(data, values), f"{path} {where}".rstrip())
+    except SystemDescriptionError as exc:
+        return list(exc.problems), None, None
+    run_problems, fmus = check_system(spec)
+    if run_problems:
+        return run_problems, None, None
+    shared = _Shared(data, path, spec, fmus, plain)
+    return [], shared, run_id_of(spec, shared.fmu_sha256)

@@ -35,7 +35,7 @@ import pyarrow as pa
 
 from ..errors import CampaignError, ExitReason, ProjectNotFoundError
 from ..master.component import unpack
-from ..master.provenance import effective_values, package_versions, setting_values
+from ..master.provenance import package_versions
 from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
@@ -139,8 +139,7 @@ def run_values(run: Run) -> dict[str, Any]:
     """Every effective value of a run: every parameter of every component as its
     FMU gets it (the start value where nothing sets it), then the master
     settings, the recording interval and the step multiples."""
-    fmus = {name: unpack(comp.fmu) for name, comp in run.spec.components.items()}
-    return {**effective_values(run.spec, fmus), **setting_values(run.spec)}
+    return run.effective_values()
 
 
 def _row(run: Run, entry: dict, exp: Experiment) -> dict:
@@ -150,8 +149,8 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
     for key in exp.swept:  # the design's keys first, as the FMU got them
         row[key] = values.get(key, run.values.get(key))
     row.update(values)
-    for name, comp in run.spec.components.items():
-        row[f"{name}.fmu"] = _display_path(comp.fmu)
+    for name, fmu in run.fmu_paths.items():
+        row[f"{name}.fmu"] = _display_path(fmu)
         row[f"{name}.fmu_sha256"] = run.fmu_sha256[name]
     row["overrides"] = json.dumps(entry.get("overrides", exp.overrides), sort_keys=True, default=str)
     for name in METRIC_NAMES:
@@ -179,9 +178,13 @@ def runs_fields(exp: Experiment, columns: Iterable[str]) -> dict[str, dict[str, 
     from ..master.provenance import NO_UNIT, SETTINGS, UNIT_NOTE, setting_field, variable_field
 
     variables: dict[str, Any] = {}
+    seen: set[int] = set()
     for run in exp.runs:  # a swept FMU: the first run whose FMU has the variable describes it
-        for name, comp in run.spec.components.items():
-            for var in unpack(comp.fmu).variables.values():
+        if id(run.fmu_paths) in seen:
+            continue  # the runs of one structure share their FMUs
+        seen.add(id(run.fmu_paths))
+        for name, fmu in run.fmu_paths.items():
+            for var in unpack(fmu).variables.values():
                 variables.setdefault(f"{name}.{var.name}", var)
     out: dict[str, dict[str, str]] = {}
     for col in columns:
@@ -246,8 +249,8 @@ def _versions() -> dict[str, str]:
 def _fmus_in_use(exp: Experiment) -> dict[str, dict[str, str]]:
     """comp -> its FMU's path and sha256; a swept FMU lists every one it takes."""
     out = {}
-    for name in (exp.runs[0].spec.components if exp.runs else {}):
-        used = {(str(r.spec.components[name].fmu), r.fmu_sha256[name]) for r in exp.runs}
+    for name in (exp.runs[0].fmu_paths if exp.runs else {}):
+        used = {(str(r.fmu_paths[name]), r.fmu_sha256[name]) for r in exp.runs}
         paths, shas = zip(*sorted(used))
         out[name] = {"path": "; ".join(paths), "sha256": "; ".join(shas)}
     return out

@@ -15,6 +15,10 @@ def number(value: float) -> str:
 def cell(value: Any) -> str:
     """A value in a table cell: numbers via number(), lists element by element, an FMU
     path by its file name (the table stays narrow; runs.parquet has the path)."""
+    if isinstance(value, float):  # numpy's float64 too
+        return number(value)
+    if isinstance(value, int) or (isinstance(value, str) and not value.endswith(".fmu")):
+        return str(value)  # first: a dry run prints 100,000 rows
     if hasattr(value, "tolist"):  # numpy scalars and arrays (pandas hands them out) as Python values
         value = value.tolist()
     if isinstance(value, float):

@@ -159,6 +159,23 @@ def value_problem(where: str, var, value, version: str | None = None,
     return None
 
 
+def float_interval(var, version: str | None = None) -> tuple[float, float] | None:
+    """For a scalar float variable, the closed interval of the finite floats
+    value_problem accepts (its type's range and its own min and max); None for
+    other variables. A campaign checks a design value against it first and asks
+    value_problem only outside it (for the message)."""
+    t = _type_of(var, version)
+    if t is None or t.kind != "float" or is_array(var) or _items(var) is not None:
+        return None
+    try:
+        lo, hi = _bound(t, var.min), _bound(t, var.max)
+    except (TypeError, ValueError):
+        return None
+    lo = max(x for x in (lo, t.lo, -math.inf) if x is not None)
+    hi = min(x for x in (hi, t.hi, math.inf) if x is not None)
+    return float(lo), float(hi)
+
+
 @dataclass
 class CheckReport:
     """The interface check's findings: problems stop the run, warnings do not."""
@@ -242,14 +259,14 @@ def _lookup(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint, role: str,
         if not is_array(var):
             problems.append(f"{role} {endpoint}: '{name}' is a scalar; it has no element [{index}]")
             return None
-        n = element_count(var, _structural(spec, endpoint.component, fmu))
+        n = element_count(var, structural_values(spec, endpoint.component, fmu))
         if index >= n:
             problems.append(f"{role} {endpoint}: '{name}' has {n} elements (0 to {n - 1})")
             return None
     return var
 
 
-def _structural(spec: SystemSpec, component: str, fmu: UnpackedFmu) -> dict[str, int]:
+def structural_values(spec: SystemSpec, component: str, fmu: UnpackedFmu) -> dict[str, int]:
     """The structural parameters a system gives a component (they size its arrays)."""
     given = spec.components[component].parameters
     return {k: v for k, v in given.items() if k in fmu.variables and isinstance(v, int)
@@ -262,7 +279,7 @@ def endpoint_size(spec: SystemSpec, fmus: dict[str, UnpackedFmu], endpoint) -> i
     fmu = fmus[endpoint.component]
     var = fmu.variables[name]
     return 1 if index is not None or not is_array(var) else \
-        element_count(var, _structural(spec, endpoint.component, fmu))
+        element_count(var, structural_values(spec, endpoint.component, fmu))
 
 
 def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems: list[str],
@@ -321,7 +338,7 @@ def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, 
         if fmu is None:
             continue
         version = fmu.md.fmiVersion
-        structural = _structural(spec, name, fmu)
+        structural = structural_values(spec, name, fmu)
         for pname, value in comp.parameters.items():
             var = fmu.variables.get(pname)
             where = f"component '{name}' parameter {pname}"
