@@ -22,12 +22,19 @@ def _temp_beside(path: Path) -> Path:
     return Path(name)
 
 
-def write_parquet_atomic(table: pa.Table, path: Path | str) -> Path:
+# A run's series: dictionary encoding only for run_id (the float columns have no
+# repeats worth it: it cost 60 % of the write and made the file larger), statistics
+# only for the columns a reader filters on (BENCHMARKS.md, "Writing a run's series").
+SERIES_OPTIONS = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "time", "step"]}
+
+
+def write_parquet_atomic(table: pa.Table, path: Path | str, **options: Any) -> Path:
+    """table to path through a temporary file (pyarrow.parquet.write_table's options)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temp_beside(path)
     try:
-        pq.write_table(table, tmp)
+        pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

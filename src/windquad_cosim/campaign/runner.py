@@ -42,7 +42,7 @@ from .experiment import Experiment, Run
 from .folder import FolderLock, campaign_folder, move, remove
 from .metrics import METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import RunTask, stop_all, supervised_run
+from .worker import RunTask, stop_all, supervised_batch, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "reused", "loop")  # reused: the run's FMU instances were reset, not loaded
@@ -383,19 +383,37 @@ def _dask_client(options: CampaignOptions):
         return Client(cluster), cluster
 
 
+# A Dask task carries a batch of runs: the scheduler's cost per task (about 1 ms,
+# BENCHMARKS.md) is then a small share of a batch's tens of runs x 10-20 ms, at any
+# cluster size; batches stay small enough that every worker thread gets several.
+MAX_BATCH = 32
+BATCHES_PER_THREAD = 4
+
+
+def batch_size(runs: int, threads: int) -> int:
+    """Runs per Dask task: about BATCHES_PER_THREAD batches per worker thread, at most MAX_BATCH runs."""
+    return max(1, min(MAX_BATCH, math.ceil(runs / max(1, threads * BATCHES_PER_THREAD))))
+
+
 def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Iterable[dict]:
+    """The runs as batches on the cluster. A batch whose worker dies is rescheduled by
+    Dask (its runs run again; their series are rewritten whole); one Dask gives up
+    on (KilledWorker) has each of its runs recorded as crashed: none is lost."""
     from distributed import as_completed
 
-    futures = [client.submit(supervised_run, t, options.run_timeout, options.run_memory, key=f"run-{t.run_id}",
-                             pure=False) for t in tasks]
-    by_key = {f.key: t for f, t in zip(futures, tasks)}
+    threads = sum(client.nthreads().values()) or options.workers
+    size = batch_size(len(tasks), threads)
+    batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+    futures = [client.submit(supervised_batch, b, options.run_timeout, options.run_memory,
+                             key=f"runs-{b[0].run_id}-{len(b)}", pure=False) for b in batches]
+    by_key = {f.key: b for f, b in zip(futures, batches)}
     for fut in as_completed(futures):
         try:
-            yield fut.result()
-        except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died
-            task = by_key[fut.key]
-            yield {"run_id": task.run_id, "status": ExitReason.CRASHED.value,
-                   "message": f"Dask worker lost: {type(exc).__name__}: {exc}"}
+            results = fut.result()
+        except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died, again and again
+            results = [{"run_id": task.run_id, "status": ExitReason.CRASHED.value,
+                        "message": f"Dask worker lost: {type(exc).__name__}: {exc}"} for task in by_key[fut.key]]
+        yield from results
 
 
 def _close_dask(dask_client) -> None:
@@ -449,7 +467,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
         from tqdm import tqdm
         bar = tqdm(total=len(exp.runs), initial=len(exp.runs) - len(tasks), desc=exp.name, unit="run",
                    dynamic_ncols=True)
-    last_table = time.monotonic()
+    last_table, table_cost = time.monotonic(), 0.0
     ran = 0
     try:
         for result in results:
@@ -468,16 +486,21 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
                 bar.update(1)
             if on_result is not None:
                 on_result(result)
-            if time.monotonic() - last_table > 5.0:  # partial results stay readable during long campaigns
+            # partial results stay readable during long campaigns; rewriting them takes
+            # at most 1/20 of the time (runs.parquet of 10,000 runs takes a second or two)
+            if time.monotonic() - last_table > max(5.0, 20 * table_cost):
+                t0 = time.monotonic()
                 write_runs_table(exp, directory, journal)
                 write_manifest(exp, directory, options, started, None, counts, invocations)
                 last_table = time.monotonic()
+                table_cost = last_table - t0
     finally:
         results.close()  # stops the workers at once, also on Ctrl-C
         _close_dask(dask_client)
         if bar is not None:
             bar.close()
-        write_runs_table(exp, directory, journal)
+        if ran:  # else the table written above holds every finished run
+            write_runs_table(exp, directory, journal)
         finished = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         invocation["finished"] = finished
         write_manifest(exp, directory, options, started, finished, counts, invocations)

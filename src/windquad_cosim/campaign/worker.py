@@ -35,7 +35,7 @@ from ..master.component import InstancePool, unpack
 from ..master.system import parse_system
 from ..scratch import make_scratch
 from .metrics import MetricSettings, compute_metrics
-from .results_io import write_parquet_atomic
+from .results_io import SERIES_OPTIONS, write_parquet_atomic
 
 
 def _value(spec, component: str, name: str, default: float) -> float:
@@ -124,7 +124,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
             out.update(run_metrics(spec, table.to_pandas(), task.metrics))
-        write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
+        write_parquet_atomic(campaign_series(table, task), Path(task.timeseries), **SERIES_OPTIONS)
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
     return out
@@ -304,3 +304,8 @@ def supervised_run(task: RunTask, timeout: float | None, memory_limit: int | Non
         _local.pool = pool
         return execute_run(task, pool)
     return thread_supervisor(memory_limit).run(task, timeout)
+
+
+def supervised_batch(tasks: list[RunTask], timeout: float | None, memory_limit: int | None = None) -> list[dict]:
+    """A batch of runs (one Dask task), one after the other in this thread's supervised child."""
+    return [supervised_run(task, timeout, memory_limit) for task in tasks]
