@@ -41,12 +41,14 @@ def write_parquet_atomic(table: pa.Table, path: Path | str, **options: Any) -> P
     return path
 
 
-def write_json_atomic(data: Any, path: Path | str) -> Path:
+def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Path:
+    """data as JSON to path through a temporary file; indent None: one line (a journal
+    entry: indenting took 0.6 of its 1.1 ms)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temp_beside(path)
     try:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
+        tmp.write_text(json.dumps(data, indent=indent, sort_keys=True, default=str))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -19,6 +19,7 @@ no finished run; the same command again runs only what has no journal entry."""
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import math
 import os
@@ -211,6 +212,7 @@ def runs_fields(exp: Experiment, columns: Iterable[str]) -> dict[str, dict[str, 
     return out
 
 
+@functools.lru_cache(maxsize=1024)  # one per FMU file, asked for by every row
 def _display_path(path: Path) -> str:
     """An FMU path as runs.parquet records it: relative to the repository when inside it."""
     try:
@@ -343,7 +345,7 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
                 or (entry.get("metric_settings") == wanted and all(n in entry for n in METRIC_NAMES))):
             continue
         entry.update(run_metrics(run.spec, pd.read_parquet(series), wanted))
-        write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json")
+        write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
 
 
 def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[dict]:
@@ -474,7 +476,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
             run = by_id.get(result["run_id"])
             # the journal alone reproduces the run (windquad rerun): its system description and overrides
             result = {**result, "system": run.data if run is not None else None, "overrides": dict(exp.overrides)}
-            write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json")
+            write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json", indent=None)
             journal[result["run_id"]] = result
             counts[result["status"]] = counts.get(result["status"], 0) + 1
             invocation["counts"][result["status"]] = invocation["counts"].get(result["status"], 0) + 1

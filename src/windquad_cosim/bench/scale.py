@@ -1,0 +1,117 @@
+"""Campaigns at scale (issue #14, parts 4 and 5), each figure printed as measured:
+
+    python -m windquad_cosim.bench.scale dry-run 100000     # `run-campaign --dry-run`: wall time, peak RSS
+    python -m windquad_cosim.bench.scale campaign 10000 DIR # a local 2-worker LHS campaign into DIR: wall
+                                                            # time, runs/s, peak RSS of main and workers
+    python -m windquad_cosim.bench.scale resume 10000 DIR   # the same command again: nothing to do
+    python -m windquad_cosim.bench.scale scheduler          # Dask's cost per task (no-op tasks, LocalCluster)
+
+The design is bench/campaign.py's sinusoid LHS (60 s at 10 ms, adaptive + sliding
+mode) with N samples. Not part of `make bench`: the 10,000-run campaign takes minutes."""
+
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from .campaign import experiment_text
+
+
+def _experiment(runs: int, folder: Path) -> Path:
+    path = folder / f"scale_{runs}.toml"
+    path.write_text(experiment_text(runs).replace('name = "bench_campaign"', f'name = "scale_{runs}"'))
+    return path
+
+
+def dry_run(runs: int, folder: Path) -> str:
+    path = _experiment(runs, folder)
+    t0 = time.perf_counter()
+    subprocess.run([str(Path(sys.executable).parent / "windquad"), "run-campaign", str(path), "--dry-run"],
+                   check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    return f"dry run of {runs} runs: {wall:.2f} s, peak RSS {rss:.0f} MB"
+
+
+def _rss_kb(pid: int) -> int:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+    except (OSError, StopIteration, ValueError):
+        return 0
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(p) for p in f.read().split()]
+    except OSError:
+        return []
+
+
+def campaign(runs: int, folder: Path) -> str:
+    from ..campaign.experiment import load_experiment
+    from ..campaign.runner import CampaignOptions, run_campaign
+
+    peak = {"main": 0, "worker": 0}
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.wait(0.5):
+            peak["main"] = max(peak["main"], _rss_kb(os.getpid()))
+            peak["worker"] = max([peak["worker"], *(_rss_kb(p) for p in _children(os.getpid()))])
+
+    threading.Thread(target=watch, daemon=True).start()
+    t0 = time.perf_counter()
+    exp = load_experiment(_experiment(runs, folder))
+    loaded = time.perf_counter() - t0
+    result = run_campaign(exp, CampaignOptions(out_dir=folder / "results", workers=2, progress=False))
+    wall = time.perf_counter() - t0
+    done.set()
+    return (f"campaign of {runs} runs: load {loaded:.2f} s, {wall:.1f} s for {result.ran} runs "
+            f"({result.ran / wall:.1f} runs/s), counts {result.counts}; peak RSS main {peak['main'] / 1024:.0f} MB, "
+            f"largest worker {peak['worker'] / 1024:.0f} MB")
+
+
+def scheduler(tasks: int = 2000) -> str:
+    from distributed import Client, LocalCluster, wait
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            futures = client.map(_noop, range(tasks), pure=False)
+            wait(futures)
+            best = min(best, (time.perf_counter() - t0) / tasks)
+            del futures
+    return f"Dask per-task cost (no-op tasks, 2 workers x 1 thread, best of 3): {best * 1e3:.2f} ms"
+
+
+def _noop(x):
+    return x
+
+
+def main(argv: list[str]) -> None:
+    what = argv[0]
+    if what == "scheduler":
+        print(scheduler())
+        return
+    runs = int(argv[1])
+    folder = Path(argv[2]) if len(argv) > 2 else Path.cwd()
+    folder.mkdir(parents=True, exist_ok=True)
+    if what == "dry-run":
+        print(dry_run(runs, folder))
+    elif what in ("campaign", "resume"):
+        print(campaign(runs, folder))
+    else:
+        raise SystemExit(__doc__)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
