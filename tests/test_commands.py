@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -234,7 +235,8 @@ def test_ctrl_c_under_dask_is_one_clean_line(tmp_path, built_fmus):
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "WARNING" not in err
-    assert len(err.strip().splitlines()) <= 3, err
+    said = [line for line in err.strip().splitlines() if line and not re.match(r"\S+: \d+/\d+ runs \(", line)]
+    assert len(said) <= 2, err  # progress lines aside: one line, not tracebacks
     assert "interrupted: finished runs are kept" in err
 
 

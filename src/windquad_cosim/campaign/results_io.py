@@ -32,24 +32,33 @@ def _temp_beside(path: Path) -> Path:
     return Path(name)
 
 
-def write_parquet_atomic(table: pa.Table, path: Path | str) -> Path:
+# A run's series: dictionary encoding only for run_id (the float columns have no
+# repeats worth it: it cost 60 % of the write and made the file larger), statistics
+# only for the columns a reader filters on (BENCHMARKS.md, "Writing a run's series").
+SERIES_OPTIONS = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "time", "step"]}
+
+
+def write_parquet_atomic(table: pa.Table, path: Path | str, **options: Any) -> Path:
+    """table to path through a temporary file (pyarrow.parquet.write_table's options)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temp_beside(path)
     try:
-        pq.write_table(table, tmp)
+        pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
     return path
 
 
-def write_json_atomic(data: Any, path: Path | str) -> Path:
+def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Path:
+    """data as JSON to path through a temporary file; indent None: one line (a journal
+    entry: indenting took 0.6 of its 1.1 ms)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temp_beside(path)
     try:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
+        tmp.write_text(json.dumps(data, indent=indent, sort_keys=True, default=str))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import json
 import logging
 import math
@@ -39,14 +40,14 @@ import pyarrow as pa
 
 from ..errors import CampaignError, ExitReason, ProjectNotFoundError
 from ..master.component import unpack
-from ..master.provenance import effective_values, package_versions, setting_values
+from ..master.provenance import package_versions
 from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import RunTask, stop_all, supervised_run
+from .worker import RunTask, stop_all, supervised_batch, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "reused", "loop")  # reused: the run's FMU instances were reset, not loaded
@@ -143,8 +144,7 @@ def run_values(run: Run) -> dict[str, Any]:
     """Every effective value of a run: every parameter of every component as its
     FMU gets it (the start value where nothing sets it), then the master
     settings, the recording interval and the step multiples."""
-    fmus = {name: unpack(comp.fmu) for name, comp in run.spec.components.items()}
-    return {**effective_values(run.spec, fmus), **setting_values(run.spec)}
+    return run.effective_values()
 
 
 def _row(run: Run, entry: dict, exp: Experiment) -> dict:
@@ -154,8 +154,8 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
     for key in exp.swept:  # the design's keys first, as the FMU got them
         row[key] = values.get(key, run.values.get(key))
     row.update(values)
-    for name, comp in run.spec.components.items():
-        row[f"{name}.fmu"] = _display_path(comp.fmu)
+    for name, fmu in run.fmu_paths.items():
+        row[f"{name}.fmu"] = _display_path(fmu)
         row[f"{name}.fmu_sha256"] = run.fmu_sha256[name]
     row["overrides"] = json.dumps(entry.get("overrides", exp.overrides), sort_keys=True, default=str)
     for name in METRIC_NAMES:
@@ -183,9 +183,13 @@ def runs_fields(exp: Experiment, columns: Iterable[str]) -> dict[str, dict[str, 
     from ..master.provenance import NO_UNIT, SETTINGS, UNIT_NOTE, setting_field, variable_field
 
     variables: dict[str, Any] = {}
+    seen: set[int] = set()
     for run in exp.runs:  # a swept FMU: the first run whose FMU has the variable describes it
-        for name, comp in run.spec.components.items():
-            for var in unpack(comp.fmu).variables.values():
+        if id(run.fmu_paths) in seen:
+            continue  # the runs of one structure share their FMUs
+        seen.add(id(run.fmu_paths))
+        for name, fmu in run.fmu_paths.items():
+            for var in unpack(fmu).variables.values():
                 variables.setdefault(f"{name}.{var.name}", var)
     out: dict[str, dict[str, str]] = {}
     for col in columns:
@@ -212,6 +216,7 @@ def runs_fields(exp: Experiment, columns: Iterable[str]) -> dict[str, dict[str, 
     return out
 
 
+@functools.lru_cache(maxsize=1024)  # one per FMU file, asked for by every row
 def _display_path(path: Path) -> str:
     """An FMU path as runs.parquet records it: relative to the repository when inside it."""
     try:
@@ -250,8 +255,8 @@ def _versions() -> dict[str, str]:
 def _fmus_in_use(exp: Experiment) -> dict[str, dict[str, str]]:
     """comp -> its FMU's path and sha256; a swept FMU lists every one it takes."""
     out = {}
-    for name in (exp.runs[0].spec.components if exp.runs else {}):
-        used = {(str(r.spec.components[name].fmu), r.fmu_sha256[name]) for r in exp.runs}
+    for name in (exp.runs[0].fmu_paths if exp.runs else {}):
+        used = {(str(r.fmu_paths[name]), r.fmu_sha256[name]) for r in exp.runs}
         paths, shas = zip(*sorted(used))
         out[name] = {"path": "; ".join(paths), "sha256": "; ".join(shas)}
     return out
@@ -373,7 +378,7 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
                 or (entry.get("metric_settings") == wanted and all(n in entry for n in METRIC_NAMES))):
             continue
         entry.update(run_metrics(run.spec, pd.read_parquet(series), wanted))
-        write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json")
+        write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
 
 
 def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[dict]:
@@ -435,19 +440,37 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
+# A Dask task carries a batch of runs: the scheduler's cost per task (about 1 ms,
+# BENCHMARKS.md) is then a small share of a batch's tens of runs x 10-20 ms, at any
+# cluster size; batches stay small enough that every worker thread gets several.
+MAX_BATCH = 32
+BATCHES_PER_THREAD = 4
+
+
+def batch_size(runs: int, threads: int) -> int:
+    """Runs per Dask task: about BATCHES_PER_THREAD batches per worker thread, at most MAX_BATCH runs."""
+    return max(1, min(MAX_BATCH, math.ceil(runs / max(1, threads * BATCHES_PER_THREAD))))
+
+
 def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Iterable[dict]:
+    """The runs as batches on the cluster. A batch whose worker dies is rescheduled by
+    Dask (its runs run again; their series are rewritten whole); one Dask gives up
+    on (KilledWorker) has each of its runs recorded as crashed: none is lost."""
     from distributed import as_completed
 
-    futures = [client.submit(supervised_run, t, options.run_timeout, options.run_memory, key=f"run-{t.run_id}",
-                             pure=False) for t in tasks]
-    by_key = {f.key: t for f, t in zip(futures, tasks)}
+    threads = sum(client.nthreads().values()) or options.workers
+    size = batch_size(len(tasks), threads)
+    batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+    futures = [client.submit(supervised_batch, b, options.run_timeout, options.run_memory,
+                             key=f"runs-{b[0].run_id}-{len(b)}", pure=False) for b in batches]
+    by_key = {f.key: b for f, b in zip(futures, batches)}
     for fut in as_completed(futures):
         try:
-            yield fut.result()
-        except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died
-            task = by_key[fut.key]
-            yield {"run_id": task.run_id, "status": ExitReason.CRASHED.value,
-                   "message": f"Dask worker lost: {type(exc).__name__}: {exc}"}
+            results = fut.result()
+        except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died, again and again
+            results = [{"run_id": task.run_id, "status": ExitReason.CRASHED.value,
+                        "message": f"Dask worker lost: {type(exc).__name__}: {exc}"} for task in by_key[fut.key]]
+        yield from results
 
 
 def _close_dask(dask_client) -> None:
@@ -507,14 +530,14 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     if options.progress and tasks:  # a bar on a terminal, a line every 10 % in a log
         from .progress import Progress
         bar = Progress(total=len(exp.runs), initial=len(exp.runs) - len(tasks), desc=exp.name, unit="run")
-    last_table = time.monotonic()
+    last_table, table_cost = time.monotonic(), 0.0
     ran = 0
     try:
         for result in results:
             run = by_id.get(result["run_id"])
             # the journal alone reproduces the run (windquad rerun): its system description and overrides
             result = {**result, "system": run.data if run is not None else None, "overrides": dict(exp.overrides)}
-            write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json")
+            write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json", indent=None)
             journal[result["run_id"]] = result
             counts[result["status"]] = counts.get(result["status"], 0) + 1
             invocation["counts"][result["status"]] = invocation["counts"].get(result["status"], 0) + 1
@@ -526,16 +549,21 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
                 bar.update(1)
             if on_result is not None:
                 on_result(result)
-            if time.monotonic() - last_table > 5.0:  # partial results stay readable during long campaigns
+            # partial results stay readable during long campaigns; rewriting them takes
+            # at most 1/20 of the time (runs.parquet of 10,000 runs takes a second or two)
+            if time.monotonic() - last_table > max(5.0, 20 * table_cost):
+                t0 = time.monotonic()
                 write_runs_table(exp, directory, journal)
                 write_manifest(exp, directory, options, started, None, counts, invocations)
                 last_table = time.monotonic()
+                table_cost = last_table - t0
     finally:
         results.close()  # stops the workers at once, also on Ctrl-C
         _close_dask(dask_client)
         if bar is not None:
             bar.close()
-        write_runs_table(exp, directory, journal)
+        if ran:  # else the table written above holds every finished run
+            write_runs_table(exp, directory, journal)
         finished = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         invocation["finished"] = finished
         write_manifest(exp, directory, options, started, finished, counts, invocations)
