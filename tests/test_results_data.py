@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from windquad_cosim.campaign.columns import column_docs, undocumented
 from windquad_cosim.campaign.experiment import load_experiment, run_id_of
-from windquad_cosim.campaign.metrics import METRIC_BY_NAME, METRIC_NAMES
+from windquad_cosim.campaign.metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from windquad_cosim.campaign.rerun import rerun, series_differences
 from windquad_cosim.campaign.runner import BOOKKEEPING, CampaignOptions, run_campaign
 from windquad_cosim.cli.main import main
@@ -66,7 +66,8 @@ def campaigns(tmp_path_factory) -> dict[float, Path]:
 
 
 def _parameter_columns(runs: pd.DataFrame) -> list[str]:
-    return [c for c in runs.columns if c not in BOOKKEEPING and c not in METRIC_NAMES and c != "overrides"]
+    return [c for c in runs.columns
+            if c not in BOOKKEEPING and c not in METRIC_NAMES + ESTIMATE_NAMES and c != "overrides"]
 
 
 def test_two_campaigns_with_different_sets_join_on_their_parameter_columns_without_nan(campaigns):

@@ -219,12 +219,28 @@ def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
                            **({"sampled": c.sampled} if c.sampled is not None else {})}  # it fixes the order
                        for n, c in sorted(spec.components.items())},
         "connections": sorted(str(c) for c in spec.connections),
-        "master": asdict(spec.master),
+        "master": _hashed_master(spec.master),
         "record": [str(e) for e in spec.record],
         "interval": spec.output_interval,
     }
     text = json.dumps(_normalised(content), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# Master settings added after run ids were first pinned: hashed only when they change
+# something, so a run that does not use them keeps its id. The estimate's own settings
+# change nothing while the estimate is off.
+_ADDED_SETTINGS = ("error_estimate", "error_order", "error_series", "step_parameters")
+
+
+def _hashed_master(master) -> dict:
+    out = asdict(master)
+    defaults = asdict(type(master)())
+    off = out.get("error_estimate") == "none"
+    for key in _ADDED_SETTINGS:
+        if off or out.get(key) == defaults.get(key):
+            out.pop(key, None)
+    return out
 
 
 def _normalised(value):

@@ -61,7 +61,24 @@ METRICS = (
            "per second of the run"),
 )
 METRIC_NAMES = tuple(m.name for m in METRICS)
-METRIC_BY_NAME = {m.name: m for m in METRICS}
+
+# The co-simulation error estimate of a run with master.error_estimate = "richardson"
+# (master/richardson.py): E(t) = (y_h - y_{h/2}) 2^p / (2^p - 1) for each recorded column,
+# p = master.error_order. Measured when the run is simulated (the series does not carry the
+# second pass), so they are never re-measured; NaN without the estimate.
+ESTIMATE_METRICS = (
+    Metric("cosim_err_pos_max", "m", "estimated co-simulation error of the position: largest |E_x, E_y| over "
+           "the recorded rows, against the co-simulation's h -> 0 limit (Richardson, master/richardson.py)"),
+    Metric("cosim_err_pos_rms", "m", "estimated co-simulation error of the position: RMS of |E_x, E_y|"),
+    Metric("cosim_err_w_hat_max", "m/s", "estimated co-simulation error of the wind estimate: largest "
+           "|E_w_hat_x, E_w_hat_y|"),
+    Metric("cosim_err_w_hat_rms", "m/s", "estimated co-simulation error of the wind estimate: RMS of "
+           "|E_w_hat_x, E_w_hat_y|"),
+    Metric("cosim_err_psi_max", "rad", "estimated co-simulation error of the heading psi: largest |E_psi|"),
+    Metric("cosim_err_psi_rms", "rad", "estimated co-simulation error of the heading psi: RMS of E_psi"),
+)
+ESTIMATE_NAMES = tuple(m.name for m in ESTIMATE_METRICS)
+METRIC_BY_NAME = {m.name: m for m in METRICS + ESTIMATE_METRICS}
 
 
 @dataclass
@@ -137,6 +154,22 @@ def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) ->
     return out
 
 
+def estimate_metrics(errors) -> dict[str, float]:
+    """The cosim_err_* summary of a pointwise estimate ({column: E(t)}, master/richardson.py)."""
+    out = {name: math.nan for name in ESTIMATE_NAMES}
+    get = errors.get
+    pairs = (("pos", "plant.x", "plant.y"), ("w_hat", "controller.w_hat_x", "controller.w_hat_y"))
+    for what, a, b in pairs:
+        ea, eb = get(a), get(b)
+        if ea is not None and eb is not None and len(ea):
+            e = np.hypot(ea, eb)
+            out[f"cosim_err_{what}_max"], out[f"cosim_err_{what}_rms"] = float(e.max()), _rms(e)
+    e = get("plant.psi")
+    if e is not None and len(e):
+        out["cosim_err_psi_max"], out["cosim_err_psi_rms"] = float(np.abs(e).max()), _rms(e)
+    return out
+
+
 METRICS_DOC = Path("docs") / "metrics.md"  # relative to the project root
 
 
@@ -164,6 +197,14 @@ def metrics_markdown() -> str:
         "| metric | unit | definition | window |",
         "| --- | --- | --- | --- |",
         *(f"| `{m.name}` | {m.unit} | {_cell(m.description)} | {m.window} |" for m in METRICS),
+        "",
+        "A run with `master.error_estimate = \"richardson\"` (`--error-estimate`) also gets the estimate of",
+        "its co-simulation error, from a second pass at half the step (every `master.step_parameters` entry",
+        "halved too): E(t) = (y_h - y_h/2) 2^p / (2^p - 1) on the recording grid, p = `master.error_order`.",
+        "",
+        "| metric | unit | definition | window |",
+        "| --- | --- | --- | --- |",
+        *(f"| `{m.name}` | {m.unit} | {_cell(m.description)} | {m.window} |" for m in ESTIMATE_METRICS),
         "",
         "The windows come from the experiment's `[metrics]` table (MetricSettings):",
         "",

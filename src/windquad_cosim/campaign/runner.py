@@ -40,12 +40,12 @@ from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import FolderLock, campaign_folder, move, remove
-from .metrics import METRIC_BY_NAME, METRIC_NAMES
+from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
-               "write_s", "reused")  # reused: the run's FMU instances were reset, not loaded
+               "write_s", "estimate_s", "reused")  # reused: the run's FMU instances were reset, not loaded
 
 # unit and meaning of the columns of runs.parquet that are not values or metrics
 BOOKKEEPING_FIELDS = {
@@ -60,6 +60,9 @@ BOOKKEEPING_FIELDS = {
     "init_s": ("s", "wall-clock time of the initialisation mode"),
     "step_s": ("s", "wall-clock time of the stepping"),
     "write_s": ("s", "wall-clock time to measure the metrics and write the series"),
+    "estimate_s": ("s", "wall-clock time of the error estimate's second pass at half the step (NaN without "
+                        "master.error_estimate); wall_time_s includes it, so its cost as a ratio of the plain "
+                        "run is estimate_s / (wall_time_s - estimate_s)"),
     "reused": ("-", "whether the run's FMU instances were reset from an earlier run instead of loaded"),
     "overrides": ("-", "the command line's --set values of the invocation that ran the run, as JSON"),
 }
@@ -152,7 +155,7 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
         row[f"{name}.fmu"] = _display_path(comp.fmu)
         row[f"{name}.fmu_sha256"] = run.fmu_sha256[name]
     row["overrides"] = json.dumps(entry.get("overrides", exp.overrides), sort_keys=True, default=str)
-    for name in METRIC_NAMES:
+    for name in METRIC_NAMES + ESTIMATE_NAMES:
         value = entry.get(name)
         row[name] = float(value) if value is not None else float("nan")
     return row

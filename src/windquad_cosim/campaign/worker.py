@@ -118,6 +118,8 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         if sim.recorder is not None and sim.recorder.started:
             table = sim.table()
         sim.close()
+    if spec.master.error_estimate != "none" and out["status"] in MEASURED and table is not None:
+        table = _with_estimate(spec, table, out, pool)
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
@@ -126,6 +128,23 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
     return out
+
+
+def _with_estimate(spec, table: pa.Table, out: dict, pool: InstancePool | None) -> pa.Table:
+    """The error estimate's second pass (master/richardson.py): cosim_err_* into the row,
+    its cost into estimate_s; the series gains the pointwise estimate when asked."""
+    from ..master import richardson
+    from .metrics import estimate_metrics
+
+    fine = richardson.run_fine(spec, pool)
+    out["estimate_s"] = fine.seconds
+    if fine.status != ExitReason.COMPLETED.value:
+        out["message"] = (out["message"] + "; " if out["message"] else "") + \
+            f"error estimate: the half-step pass ended {fine.status}" + (f": {fine.message}" if fine.message else "")
+        return table
+    est = richardson.pointwise(table, fine.table, float(spec.master.error_order))
+    out.update(estimate_metrics(est.errors))
+    return richardson.with_series(table, est) if spec.master.error_series else table
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h

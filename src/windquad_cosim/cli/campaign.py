@@ -36,10 +36,14 @@ SUMMARY_METRICS = ("rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error
 @click.option("--fresh", is_flag=True, help="Delete earlier results of this campaign and start over.")
 @click.option("--retry-failed", is_flag=True, help="Run again the runs that did not complete.")
 @click.option("--no-report", is_flag=True, help="Do not write the report at the end.")
+@click.option("--error-estimate", is_flag=True,
+              help="Estimate every run's co-simulation error from a second pass at half the step "
+                   "(master.error_estimate = \"richardson\"): cosim_err_* columns in runs.parquet; about three "
+                   "times the cost. It changes the runs' ids.")
 def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None, executor: str,
                      scheduler: str | None, run_timeout: float | None, run_memory: int | None, out_dir: Path,
                      dry_run: bool, fresh: bool,
-                     retry_failed: bool, no_report: bool) -> None:
+                     retry_failed: bool, no_report: bool, error_estimate: bool) -> None:
     """Run the parameter campaign of EXPERIMENT; resumable.
 
     EXPERIMENT is an experiment TOML file with a [design] section. Finished runs
@@ -53,6 +57,8 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
 
     if scheduler is not None and executor != "dask":
         raise click.BadParameter("only used with --executor dask", param_hint="--scheduler")
+    if error_estimate:
+        sets = {**sets, "master.error_estimate": "richardson"}
     exp = load_experiment(experiment, sets)
     if dry_run:
         rows = [{"index": r.index, "run_id": r.run_id, **r.values} for r in exp.runs]

@@ -35,8 +35,13 @@ SET_HELP = ("Override a parameter, e.g. controller.K_p_x=2 (values are read as T
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), callback=writable_output,
               help="Write the recorded series to this Parquet file, with every column's unit and the run's "
                    "provenance (system, values, FMUs and sha256, master settings, versions) as metadata.")
+@click.option("--error-estimate", is_flag=True,
+              help="Estimate the co-simulation error: simulate again at half the step (master.step_parameters "
+                   "halved too) and print the Richardson estimate (master.error_estimate = \"richardson\"; "
+                   "about three times the cost of the run).")
 def simulate(experiment: Path, stop_time: float | None, step: float | None, algorithm: str | None,
-             extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None) -> None:
+             extrapolation: str | None, sets: dict[str, Any], point: int | None, out: Path | None,
+             error_estimate: bool) -> None:
     """Run one simulation of EXPERIMENT and print a summary.
 
     EXPERIMENT is an experiment TOML file (experiments/*.toml); one with a [design]
@@ -48,7 +53,8 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
 
     overrides = dict(sets)
     for key, value in (("master.stop_time", stop_time), ("master.step", step), ("master.algorithm", algorithm),
-                       ("master.extrapolation", extrapolation)):
+                       ("master.extrapolation", extrapolation),
+                       ("master.error_estimate", "richardson" if error_estimate else None)):
         if value is not None:
             overrides[key] = value
     if step is not None and "record.interval" not in overrides:
@@ -60,7 +66,7 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
 
     t0 = time.perf_counter()
     try:  # in a child process: an FMU that crashes is reported, with its component, not fatal
-        table, reason, message = run_located(_run, spec)
+        table, reason, message, estimate = run_located(_run, spec)
     except ProcessCrashed as exc:
         raise click.ClickException(f"{spec.source}: {exc}") from None
     wall = time.perf_counter() - t0
@@ -79,6 +85,11 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     if not math.isnan(m["final_pos_error"]):
         click.echo(f"  tracking error: final {number(m['final_pos_error'])} m, RMS {number(m['rms_pos_error'])} m, "
                    f"max {number(m['max_pos_error'])} m")
+    if estimate:
+        click.echo(f"  estimated co-simulation error (Richardson, p = {spec.master.error_order:g}): position "
+                   f"max {number(estimate['cosim_err_pos_max'])} m, RMS {number(estimate['cosim_err_pos_rms'])} m; "
+                   f"heading max {number(estimate['cosim_err_psi_max'])} rad; cost x{estimate['cost_ratio']:.2f} "
+                   "the plain run")
     if out:
         click.echo(f"  series: {out} ({table.num_rows} rows x {table.num_columns} columns)")
     if not reason.ok:
@@ -128,9 +139,19 @@ def design_point(experiment: Path, overrides: dict[str, Any], point: int | None)
 
 def _run(spec):
     """The recorded table and why the run ended; long runs get a progress bar."""
+    from ..master.component import InstancePool
     from ..master.execution import Simulation
 
-    with Simulation(spec) as sim:
+    pool = InstancePool()  # the error estimate's second pass resets these instances instead of loading
+    try:
+        return _run_pooled(spec, pool, Simulation)
+    finally:
+        pool.close()
+
+
+def _run_pooled(spec, pool, Simulation):
+    t0 = time.perf_counter()
+    with Simulation(spec, pool=pool) as sim:
         for w in sim.warnings:
             click.echo(f"warning: {w}", err=True)
         bar = None
@@ -145,4 +166,26 @@ def _run(spec):
         finally:
             if bar is not None:
                 bar.close()
-        return table, sim.exit_reason, sim.exit_message
+        reason, message = sim.exit_reason, sim.exit_message
+    return _with_estimate(spec, table, reason, message, time.perf_counter() - t0, pool)
+
+
+def _with_estimate(spec, table, reason, message, plain_s: float, pool=None):
+    """The run's table, status and message, and with master.error_estimate its estimate
+    (cosim_err_* and the second pass's cost as a ratio of the first); else None."""
+    if spec.master.error_estimate == "none" or not reason.ok:
+        return table, reason, message, None
+    from ..campaign.metrics import estimate_metrics
+    from ..master import richardson
+
+    t0 = time.perf_counter()
+    fine = richardson.run_fine(spec, pool)
+    if fine.status != "completed":
+        click.echo(f"warning: error estimate: the half-step pass ended {fine.status}: {fine.message}", err=True)
+        return table, reason, message, None
+    est = richardson.pointwise(table, fine.table, float(spec.master.error_order))
+    if spec.master.error_series:
+        table = richardson.with_series(table, est)
+    summary = estimate_metrics(est.errors)
+    summary["cost_ratio"] = (time.perf_counter() - t0) / plain_s if plain_s > 0 else float("nan")
+    return table, reason, message, summary

@@ -52,6 +52,12 @@ SETTINGS = {
     "master.order": (NO_UNIT, "fixed Gauss-Seidel order as a JSON list (empty: derived from the connections)"),
     "master.divergence_limit": (NO_UNIT, "a run whose exchanged |value| exceeds it ends as diverged (a bound "
                                          "on every exchanged value, each in its own unit)"),
+    "master.error_estimate": (NO_UNIT, "co-simulation error estimate: none, or richardson (a second pass at "
+                                       "half the step; master/richardson.py)"),
+    "master.error_order": (NO_UNIT, "the order p of convergence in the step the Richardson estimate assumes"),
+    "master.error_series": (NO_UNIT, "whether the series carries the pointwise error estimate"),
+    "master.step_parameters": (NO_UNIT, "component parameters that are the step (halved with it in the "
+                                        "estimate's second pass), as a JSON list"),
     "record.interval": ("s", "recording interval of the series"),
 }
 STEP_MULTIPLE = (NO_UNIT, "the component steps every this many base steps (an integer count)")

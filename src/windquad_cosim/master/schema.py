@@ -117,6 +117,8 @@ COMPONENT = Table({
 MASTER = Table({
     "step": NUMBER, "stop_time": NUMBER, "start_time": NUMBER, "algorithm": STRING, "extrapolation": STRING,
     "order": ListOf(STRING, "component names"), "divergence_limit": NUMBER,
+    "error_estimate": STRING, "error_order": NUMBER, "error_series": BOOLEAN,
+    "step_parameters": ListOf(STRING, "'comp.parameter' strings"),
 })
 
 _EXPERIMENT_ONLY = ("belongs to an experiment, which `windquad run-campaign` runs (or `windquad simulate "

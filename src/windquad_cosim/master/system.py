@@ -24,6 +24,7 @@ from .schema import SYSTEM, Table, schema_problems
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")
+ESTIMATES = ("none", "richardson")  # master.error_estimate (master/richardson.py)
 NOT_INHERITED = ("design", "campaign", "report")  # an experiment's design belongs to the file that states it
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.([^\s]+)\s*->\s*([A-Za-z_]\w*)\.([^\s]+)\s*$")
 
@@ -74,6 +75,13 @@ class MasterSettings:
     extrapolation: str = "zoh"
     order: list[str] = field(default_factory=list)  # fixed Gauss-Seidel order; derived when empty
     divergence_limit: float = 1e6
+    # the co-simulation error estimate (master/richardson.py): "none" or "richardson" (a second
+    # pass at half the step); the order p it assumes; whether the series carries the pointwise
+    # estimate; the component parameters that are the step (halved with it, e.g. a sample period)
+    error_estimate: str = "none"
+    error_order: float = 1.0
+    error_series: bool = False
+    step_parameters: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -237,6 +245,7 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
         problems.append(f"master.algorithm must be one of {ALGORITHMS}, got {master.algorithm!r}")
     if master.extrapolation not in EXTRAPOLATIONS:
         problems.append(f"master.extrapolation must be one of {EXTRAPOLATIONS}, got {master.extrapolation!r}")
+    problems.extend(_estimate_problems(master, components))
     record = data.get("record", {})
     endpoints = []
     for text in record.get("variables", []):
@@ -250,6 +259,26 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
     return SystemSpec(name=str(system.get("name", Path(source).stem)), components=components,
                       connections=connections, master=master, record=endpoints, output_interval=interval,
                       source=source, raw=data)
+
+
+def _estimate_problems(master: MasterSettings, components: dict[str, ComponentSpec]) -> list[str]:
+    """What is wrong with the estimate's settings (checked as the system is read)."""
+    out = []
+    if master.error_estimate not in ESTIMATES:
+        out.append(f"master.error_estimate must be one of {ESTIMATES}, got {master.error_estimate!r}")
+    order = master.error_order
+    if isinstance(order, bool) or not isinstance(order, (int, float)) or not 0 < order < 20:
+        out.append(f"master.error_order must be a number in (0, 20), got {order!r}")
+    if not isinstance(master.step_parameters, list):
+        out.append(f"master.step_parameters must be a list of 'comp.parameter' strings, got "
+                   f"{master.step_parameters!r}")
+        return out
+    for name in master.step_parameters:
+        comp, _, param = str(name).partition(".")
+        if not param or comp not in components:
+            out.append(f"master.step_parameters: '{name}' is not 'component.parameter' of a component "
+                       f"({', '.join(components)})")
+    return out
 
 
 def load_system(path: Path | str, overrides: dict[str, Any] | None = None, schema: Table = SYSTEM) -> SystemSpec:
