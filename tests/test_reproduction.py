@@ -52,7 +52,9 @@ def test_claims_table_from_the_campaigns(results):
     for c in items:
         assert c.claim.replace("|", "\\|") in text  # Markdown table cells escape |
     accuracy_figure = (results / "step_size_study" / "accuracy.png").exists()
-    assert html.read_text().count("data:image/png;base64,") == 10 + accuracy_figure  # the paper's ten
+    # the paper's ten, the step-size study's, the runs' error estimates against the reference
+    assert html.read_text().count("data:image/png;base64,") == 10 + accuracy_figure + 1
+    assert "within a factor of 2 in both RMS and max" in text
     # claim 1's numbers are the series' own: recompute them from the Parquet
     runs = pd.read_parquet(results / "paper_straight_line" / "runs.parquet")
     nominal = runs[runs["controller.adaptive"] == False].run_id.iloc[0]  # noqa: E712

@@ -110,3 +110,6 @@ def test_simulate_and_run_campaign_take_error_estimate(built_fmus, tmp_path):
     runs = pd.read_parquet(tmp_path / "e" / "runs.parquet")
     assert (runs["cosim_err_pos_max"] > 0).all() and (runs["cosim_err_pos_rms"] > 0).all()
     assert (runs["estimate_s"] > 0).all() and (runs["master.error_estimate"] == "richardson").all()
+    from windquad_cosim.study.accuracy import estimate_check, in_band
+    check = estimate_check(tmp_path / "e")
+    assert check["max_pos_diff"].notna().all() and bool(in_band(check).all()), check.to_dict("records")

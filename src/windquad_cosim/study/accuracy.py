@@ -43,6 +43,9 @@ STEP = "master.step"
 ALGORITHM = "master.algorithm"
 EXTRAPOLATION = "master.extrapolation"
 METRICS = ("rms_pos_diff", "max_pos_diff", "max_w_hat_diff")
+# the run's own estimate of its error (master/richardson.py; NaN when the run had none)
+ESTIMATED = ("cosim_err_pos_max", "cosim_err_pos_rms")
+BAND = 2.0  # the estimate is validated when within this factor of the measured error
 THEORETICAL_ORDER = 1.0
 
 
@@ -131,6 +134,8 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
         for key in step_links(manifest):
             out[key] = _scalar(row[key])
         out.update({m: math.nan for m in METRICS}, t_max_pos_diff=math.nan)
+        for name in ESTIMATED:
+            out[name] = float(row[name]) if name in row.index and row[name] is not None else math.nan
         if row["status"] == "completed":
             key = _scenario_key(spec)
             if key not in references:
@@ -140,6 +145,8 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
         rows.append(out)
     table = pd.DataFrame(rows)
     table["max_pos_diff_per_step"] = table["max_pos_diff"] / table[STEP]
+    table["ratio_max"] = table["cosim_err_pos_max"] / table["max_pos_diff"]
+    table["ratio_rms"] = table["cosim_err_pos_rms"] / table["rms_pos_diff"]
     group = scenario_columns(manifest) + [ALGORITHM, EXTRAPOLATION]
     table = table.sort_values(group + [STEP], ascending=[True] * len(group) + [False]).reset_index(drop=True)
     table.attrs["group"] = group
@@ -147,12 +154,96 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
     return table
 
 
+def estimate_check(results_dir: Path | str) -> pd.DataFrame:
+    """Every run of a campaign with an error estimate (master.error_estimate): its
+    estimated position error (cosim_err_pos_max, _rms) against the difference to the
+    monolithic reference, and their ratios; `note` says why a run has no reference
+    (sign(), turbulence, a swapped FMU: what the reference does not model)."""
+    from ..errors import MonolithicError
+
+    results_dir = Path(results_dir)
+    manifest = _manifest(results_dir)
+    runs = pd.read_parquet(results_dir / "runs.parquet")
+    references: dict[str, pd.DataFrame] = {}
+    rows = []
+    for _, row in runs.sort_values("index").iterrows():
+        out = {"run_id": row["run_id"], "status": row["status"]}
+        for key in manifest.get("swept", []):
+            out[key] = _scalar(row[key]) if key in row.index else None
+        out.update({name: float(row[name]) if name in row.index else math.nan for name in ESTIMATED})
+        out.update(rms_pos_diff=math.nan, max_pos_diff=math.nan, note="")
+        if row["status"] != "completed":
+            out["note"] = f"run {row['status']}"
+        elif math.isnan(out["cosim_err_pos_max"]):
+            out["note"] = "no error estimate (master.error_estimate = \"none\")"
+        else:
+            spec = run_spec(manifest, row)
+            try:
+                key = _scenario_key(spec)
+                if key not in references:
+                    references[key] = reference_for_spec(spec)
+            except MonolithicError as exc:
+                out["note"] = f"no reference: {str(exc).split(':')[0]}"
+            else:
+                path = results_dir / "timeseries" / f"{row['run_id']}.parquet"
+                d = differences(pd.read_parquet(path), references[key], str(path))
+                out.update(rms_pos_diff=d["rms_pos_diff"], max_pos_diff=d["max_pos_diff"])
+        rows.append(out)
+    table = pd.DataFrame(rows)
+    table["ratio_max"] = table["cosim_err_pos_max"] / table["max_pos_diff"]
+    table["ratio_rms"] = table["cosim_err_pos_rms"] / table["rms_pos_diff"]
+    return table
+
+
+def in_band(table: pd.DataFrame, band: float = BAND) -> pd.Series:
+    """Whether each run's estimate is within a factor `band` of its measured error (max and RMS);
+    NaN where there is no estimate or no measurement."""
+    ok = table[["ratio_max", "ratio_rms"]].apply(lambda r: (r >= 1 / band) & (r <= band))
+    measured = table[["ratio_max", "ratio_rms"]].notna().all(axis=1)
+    return ok.all(axis=1).where(measured)
+
+
+def plot_estimates(tables: dict[str, pd.DataFrame], path: Path | str, band: float = BAND) -> Path:
+    """Estimated against measured position error (max and RMS), one marker per run,
+    a series per label of `tables`, with the line of equality and the factor-`band` band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    markers = "osD^vP*X"
+    for ax, what in zip(axes, ("max", "rms")):
+        lo, hi = math.inf, 0.0
+        for i, (label, t) in enumerate(tables.items()):
+            ok = t[f"ratio_{what}"].notna()
+            x, y = t.loc[ok, f"{what}_pos_diff"], t.loc[ok, f"cosim_err_pos_{what}"]
+            if len(x):
+                ax.loglog(x, y, markers[i % len(markers)], label=label, alpha=0.8, linestyle="none")
+                lo, hi = min(lo, x.min(), y.min()), max(hi, x.max(), y.max())
+        if hi > 0:
+            line = np.array([lo / 2, hi * 2])
+            ax.loglog(line, line, color="k", linewidth=1, label="estimate = measured")
+            ax.fill_between(line, line / band, line * band, color="grey", alpha=0.2, label=f"factor {band:g}")
+        ax.set_xlabel(f"{'max' if what == 'max' else 'RMS'} position difference to the monolithic reference [m]")
+        ax.set_ylabel("estimated (Richardson, h and h/2) [m]")
+        ax.set_title(f"{'max' if what == 'max' else 'RMS'} position error: estimate against truth")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def _group_of(errors: pd.DataFrame) -> list[str]:
     """The columns that tell one convergence curve from another."""
     if "group" in errors.attrs:
         return list(errors.attrs["group"])
-    fixed = {"run_id", "status", STEP, "max_pos_diff_per_step", "t_max_pos_diff", *METRICS,
-             *errors.attrs.get("links", [])}
+    fixed = {"run_id", "status", STEP, "max_pos_diff_per_step", "t_max_pos_diff", *METRICS, *ESTIMATED,
+             "ratio_max", "ratio_rms", *errors.attrs.get("links", [])}
     return [c for c in errors.columns if c not in fixed]
 
 
@@ -253,12 +344,36 @@ def markdown_table(frame: pd.DataFrame, columns: list[str]) -> str:
 
 
 def error_columns(errors: pd.DataFrame) -> list[str]:
+    est = [c for c in (*ESTIMATED, "ratio_max", "ratio_rms") if errors[c].notna().any()]
     return [*_group_of(errors), STEP, "rms_pos_diff", "max_pos_diff", "t_max_pos_diff", "max_pos_diff_per_step",
-            "max_w_hat_diff", "status"]
+            "max_w_hat_diff", *est, "status"]
 
 
 def order_columns(orders: pd.DataFrame) -> list[str]:
     return [c for c in orders.columns if not c.startswith("C_")] + ["C_max_pos"]
+
+
+def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
+    """The runs' own error estimates against the measured error, when the study has them."""
+    done = errors[errors["ratio_max"].notna()]
+    if done.empty:
+        return ["The study's runs have no error estimate (`master.error_estimate = \"richardson\"` gives one)."]
+    ok = in_band(done)
+    worst = max(float(np.max(np.abs(np.log(done[c])))) for c in ("ratio_max", "ratio_rms"))
+    png = plot_estimates({", ".join(str(k) for k in (keys if isinstance(keys, tuple) else (keys,))): part
+                          for keys, part in done.groupby(_group_of(errors), sort=True, dropna=False)},
+                         results_dir / "accuracy_estimate.png")
+    return [
+        "## The error estimate against the measured error",
+        "",
+        "Each run's own estimate (`cosim_err_pos_max`, `cosim_err_pos_rms` in runs.parquet: Richardson "
+        "extrapolation from a second pass at half the step, master/richardson.py) divided by the difference "
+        f"to the monolithic reference (ratio_max, ratio_rms above). {int(ok.sum())} of {len(done)} runs are "
+        f"within a factor of {BAND:g} in both; the worst ratio is a factor {math.exp(worst):.3g} from 1.",
+        "",
+        f"![estimate against truth]({png.name})",
+        "",
+    ]
 
 
 def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, pd.DataFrame]:
@@ -300,6 +415,7 @@ def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, p
         "",
         f"![convergence]({png.name})",
         "",
+        *_estimate_section(errors, results_dir),
     ]
     md = results_dir / "accuracy.md"
     md.write_text("\n".join(text))

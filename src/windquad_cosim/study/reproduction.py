@@ -244,7 +244,8 @@ def _accuracy_blocks(results_dir: Path) -> list[Block]:
     study = Path(results_dir) / "step_size_study"
     blocks: list[Block] = [Heading(2, "How much of it is the co-simulation?")]
     if not (study / "runs.parquet").exists():
-        return blocks + [Para("No step-size study in the results: `make accuracy` runs it.")]
+        return blocks + [Para("No step-size study in the results: `make accuracy` runs it.")] + \
+            _estimate_blocks(Path(results_dir), None)
     from .accuracy import observed_orders, step_errors
 
     errors = step_errors(study)
@@ -267,7 +268,49 @@ def _accuracy_blocks(results_dir: Path) -> list[Block]:
     figure = study / "accuracy.png"
     if figure.exists():
         blocks.append(Image(figure.read_bytes(), "accuracy.png", "co-simulation error against the step"))
-    return blocks
+    return blocks + _estimate_blocks(Path(results_dir), errors)
+
+
+ESTIMATED_CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh")
+
+
+def _estimate_blocks(results_dir: Path, study: pd.DataFrame | None) -> list[Block]:
+    """Every paper run's own error estimate (master.error_estimate) against its measured
+    difference to the monolithic reference, and the step-size study's, in one figure."""
+    from .accuracy import BAND, estimate_check, in_band, plot_estimates
+
+    tables, rows = {}, []
+    for name in ESTIMATED_CAMPAIGNS:
+        if not (results_dir / name / "manifest.json").exists():
+            continue
+        check = estimate_check(results_dir / name)
+        tables[name] = check
+        ok = in_band(check)
+        swept = [c for c in check.columns if "." in c and not c.startswith("cosim_err")]
+        for i, r in check.iterrows():
+            what = ", ".join(f"{c.split('.')[-1]}={r[c]}" for c in swept)
+            verdict = r["note"] or ("within x2" if ok[i] else "outside x2")
+            rows.append([name, what, *(f"{100 * r[c]:.3g}" for c in ("cosim_err_pos_rms", "rms_pos_diff",
+                                                                      "cosim_err_pos_max", "max_pos_diff")),
+                         verdict])
+    if not rows:
+        return []
+    measured = pd.concat(tables.values())
+    ok = in_band(measured)
+    if study is not None and study["ratio_max"].notna().any():
+        tables["step_size_study (every step, algorithm, extrapolation)"] = study
+    png = plot_estimates(tables, results_dir / "reproduction_estimate.png")
+    return [
+        Heading(3, "The error estimate of every run"),
+        Para(f"Each run of {', '.join(f'`{c}`' for c in ESTIMATED_CAMPAIGNS)} estimates its own co-simulation "
+             "error (`master.error_estimate = \"richardson\"`: a second pass at half the step, "
+             "master/richardson.py), here against its difference to the monolithic reference. "
+             f"{int(ok.sum())} of {int(ok.notna().sum())} runs the reference models are within a factor of "
+             f"{BAND:g} in both RMS and max; sign() (phi = 0) is not modelled by the reference."),
+        Table(["campaign", "run", "estimated RMS [cm]", "measured RMS [cm]", "estimated max [cm]",
+               "measured max [cm]", "estimate"], rows, [False, False, True, True, True, True, False]),
+        Image(png.read_bytes(), png.name, "estimated against measured co-simulation error"),
+    ]
 
 
 def headline(items: list[Claim]) -> str:
