@@ -113,3 +113,11 @@ def test_simulate_and_run_campaign_take_error_estimate(built_fmus, tmp_path):
     from windquad_cosim.study.accuracy import estimate_check, in_band
     check = estimate_check(tmp_path / "e")
     assert check["max_pos_diff"].notna().all() and bool(in_band(check).all()), check.to_dict("records")
+
+
+def test_bench_reports_the_estimates_cost_as_a_ratio(built_fmus):
+    from windquad_cosim.bench import estimate
+
+    r = estimate.measure(repeat=1, stop_time=1.0)
+    assert r["ratio"] > 1.0 and r["fine_s"] > 0
+    assert "run with its estimate / plain run" in estimate.section(r, "make bench")

@@ -109,6 +109,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.out != "-":
         write_section(Path(args.out), section)
         print(f"wrote {args.out}", file=sys.stderr)
+    from . import estimate as bench_estimate
+
+    print("cost of the error estimate ...", file=sys.stderr, flush=True)
+    text = bench_estimate.section(bench_estimate.measure(), command_line(argv))
+    print(text)
+    if args.out != "-":
+        write_section(Path(args.out), text, bench_estimate.BEGIN, bench_estimate.END)
     if not args.no_campaign:
         from . import campaign as bench_campaign
 
