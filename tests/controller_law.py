@@ -23,6 +23,10 @@ and hold outputs between samples (ZOH). At a sample:
     [e, fd](T) = exp(-wT) [[1 + wT, T], [-w^2 T, 1 - wT]] [e, fd](0)).
 W_hat starts at (w_hat_x0, w_hat_y0) at initialization; the initial outputs
 are those of sample 0 from the initial inputs, computed without committing.
+
+That is discretisation = 0 (sample and hold). discretisation = 1 (mid-step, the default)
+holds the law at t_k + h_c/2 on predicted values, as law_sample_mid in model.c and
+heading_sample_mid in fmus/shared/heading.c say; _sample_mid below transcribes them.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ DEFAULTS = {  # docs/model.md section 5
     "phi": 0.2, "eps": 0.25, "omega_f": 20.0, "tau_max": 50.0, "I_z": 1.0, "h_c": 0.01,
     "w_hat_x0": 0.0, "w_hat_y0": 0.0,
     "adaptive": True, "sliding": True, "heading_ff": True, "bidirectional": False,
+    "discretisation": 1,
 }
 INPUTS = ("x", "y", "psi", "r", "x_d", "y_d", "vx_d", "vy_d", "ax_d", "ay_d")
 OUTPUTS = ("v_q", "tau_psi", "psi_d", "e_r", "w_hat_x", "w_hat_y", "s_x", "s_y")
@@ -72,7 +77,8 @@ class ControllerLaw:
         self.t_start = t_start
         self.k = 0
         self.w_hat = [p["w_hat_x0"], p["w_hat_y0"]]
-        self.raw = self.psi_d = self.f = self.fd = 0.0
+        self.raw = self.psi_d = self.f = self.fd = self.tau = 0.0
+        self.S_prev = [0.0, 0.0]
         self.started = False
         probe = copy.deepcopy(self)
         self.outputs = probe._sample(self._inputs(inputs))
@@ -95,6 +101,8 @@ class ControllerLaw:
         return dict(self.outputs)
 
     def _sample(self, i: dict) -> dict:
+        if self.p["discretisation"] == 1:
+            return self._sample_mid(i)
         p = self.p
         S = [i["x"] - i["x_d"], i["y"] - i["y_d"]]
         vd = [i["vx_d"], i["vy_d"]]
@@ -146,3 +154,76 @@ class ControllerLaw:
         self.raw = raw
         self.started = True
         return out
+
+    # -- discretisation = 1: the law at mid-step -------------------------------------
+
+    def _heading_of(self, u: list, fallback: float) -> tuple[float, float]:
+        raw = fallback if (u[0] == 0.0 and u[1] == 0.0) else math.atan2(u[1], u[0])
+        v_q = math.hypot(u[0], u[1])
+        if self.p["bidirectional"] and abs(wrap(raw - self.psi_in)) > PI / 2.0:
+            raw = wrap(raw + PI)
+            v_q = -v_q
+        return raw, v_q
+
+    @staticmethod
+    def _filter_ramp(w: float, T: float, p0: float, s: float, f: float, fd: float) -> tuple[float, float, float]:
+        wT = w * T
+        E = math.exp(-wT)
+        p1 = p0 + s * T
+        e0 = f - p0 + 2.0 * s / w
+        ed0 = fd - s
+        e1 = E * ((1.0 + wT) * e0 + T * ed0)
+        ed1 = E * (-w * w * T * e0 + (1.0 - wT) * ed0)
+        f = p1 + e1 - 2.0 * s / w
+        fd = ed1 + s
+        return f, fd, w * w * (p1 - f) - 2.0 * w * fd
+
+    def _sample_mid(self, i: dict) -> dict:
+        p = self.p
+        S = [i["x"] - i["x_d"], i["y"] - i["y_d"]]
+        vd, ad = [i["vx_d"], i["vy_d"]], [i["ax_d"], i["ay_d"]]
+        Kp, Ks = [p["K_p_x"], p["K_p_y"]], [p["K_s_x"], p["K_s_y"]]
+        Lam = [p["Lambda_x"], p["Lambda_y"]]
+        h_c = p["h_c"]
+        half = 0.5 * h_c
+        u_now, u_mid, w_mid = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        for j in range(2):
+            S_mid = S[j]
+            if self.started:
+                S_mid = S[j] + 0.5 * (S[j] - self.S_prev[j])
+                if p["adaptive"]:
+                    self.w_hat[j] += h_c * Lam[j] * 0.5 * (self.S_prev[j] + S[j])
+            w_mid[j] = self.w_hat[j] + (Lam[j] * half * 0.5 * (S[j] + S_mid) if p["adaptive"] else 0.0)
+            u_now[j] = -Kp[j] * S[j] - self.w_hat[j] - (Ks[j] * sw(S[j], p["phi"]) if p["sliding"] else 0.0) + vd[j]
+            u_mid[j] = (-Kp[j] * S_mid - w_mid[j] - (Ks[j] * sw(S_mid, p["phi"]) if p["sliding"] else 0.0) + vd[j]
+                        + ad[j] * half)
+            self.S_prev[j] = S[j]
+
+        w, eps, psi, r = p["omega_f"], p["eps"], i["psi"], i["r"]
+        self.psi_in = psi
+        raw, v_q = self._heading_of(u_mid, self.raw if self.started else psi)
+        if self.started:
+            P = self.psi_d + wrap(raw - self.raw)
+            slope = (P - self.psi_d) / h_c
+            self.f, self.fd, _ = self._filter_ramp(w, h_c, self.psi_d - slope * half, slope, self.f, self.fd)
+            p_k = P - slope * half
+        else:
+            raw0, _ = self._heading_of(u_now, psi)
+            p_k = raw0 + TWO_PI * round((psi - raw0) / TWO_PI)
+            self.f, self.fd, self.tau = p_k, 0.0, 0.0
+            P = p_k + wrap(raw - raw0)
+            slope = (P - p_k) / half
+        _, fdm, fddm = self._filter_ramp(w, half, p_k, slope, self.f, self.fd)
+        dpsi_d = fdm if p["heading_ff"] else 0.0
+        ddpsi_d = fddm if p["heading_ff"] else 0.0
+        tau, e2 = self.tau, 0.0
+        for _ in range(4):
+            acc = tau / p["I_z"]
+            r_m = r + acc * half
+            psi_m = psi + r * half + 0.5 * acc * half * half
+            e2 = r_m - dpsi_d
+            tau = sat(p["I_z"] * (ddpsi_d - 2.0 * (eps * e2 + math.tanh(wrap(psi_m - raw))) / (eps * eps)),
+                      p["tau_max"])
+        self.psi_d, self.raw, self.tau, self.started = P, raw, tau, True
+        return {"v_q": v_q, "tau_psi": tau, "psi_d": P, "e_r": e2, "w_hat_x": w_mid[0], "w_hat_y": w_mid[1],
+                "s_x": S[0], "s_y": S[1]}

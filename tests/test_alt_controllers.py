@@ -179,7 +179,7 @@ def random_inputs(rng: random.Random) -> dict:
 def equivalent_paper_law(model: str, rng: random.Random, hp: dict) -> tuple[dict, dict, float]:
     """Parameters of the alternative model and of ControllerLaw for which the
     two laws coincide, and the tolerance (relative) they must agree to."""
-    law = {**hp, "sliding": False, "K_s_x": 0.0, "K_s_y": 0.0}
+    law = {**hp, "sliding": False, "K_s_x": 0.0, "K_s_y": 0.0, "discretisation": 0}  # they sample and hold
     if model == "controller_nominal":
         return hp, {**law, "adaptive": False}, 1e-12
     if model == "controller_dob":  # L = 0: d_hat frozen at its start, the paper law with a fixed W_hat

@@ -30,10 +30,12 @@ def outputs(d: FmuDriver) -> dict:
 
 def start(d: FmuDriver, params: dict, t0: float = 0.0, **inputs) -> dict:
     """Reset, set parameters and initial inputs, and return the outputs of
-    initialization mode; the FMU is left in step mode."""
+    initialization mode; the FMU is left in step mode. The hand computations of the
+    properties below are those of the sample-and-hold law: discretisation = 0 unless
+    params says otherwise (the random cases test both against the transcription)."""
     d.fmu.reset()
     d.logs.clear()
-    d.set(**params, **inputs)
+    d.set(**{"discretisation": 0, **params}, **inputs)
     d.enter_init(t0)
     init = outputs(d)
     d.exit_init()
@@ -67,6 +69,7 @@ def random_params(rng: random.Random, h: float) -> dict:
         "w_hat_x0": rng.uniform(-4.0, 4.0), "w_hat_y0": rng.uniform(-4.0, 4.0),
         "adaptive": rng.random() < 0.5, "sliding": rng.random() < 0.5,
         "heading_ff": rng.random() < 0.5, "bidirectional": rng.random() < 0.5,
+        "discretisation": rng.choice([0, 1]),
     }
 
 
@@ -117,7 +120,7 @@ def test_random_sequences_agree_with_the_law(ctrl):
 # -- the transcription against hand computations ----------------------------
 
 def test_law_by_hand_straight_ahead():
-    law = ControllerLaw()
+    law = ControllerLaw(discretisation=0)
     out = law.initialize(0.0, vx_d=12.0)
     assert out == {"v_q": 12.0, "tau_psi": 0.0, "psi_d": 0.0, "e_r": 0.0, "w_hat_x": 0.0, "w_hat_y": 0.0,
                    "s_x": 0.0, "s_y": 0.0}
@@ -126,13 +129,13 @@ def test_law_by_hand_straight_ahead():
 
 def test_law_by_hand_turn_and_error():
     # v_d along +y while heading along +x: psi_d = pi/2, e1 = -pi/2, tau = -2 I_z tanh(e1) / eps^2
-    law = ControllerLaw(I_z=1.5)
+    law = ControllerLaw(I_z=1.5, discretisation=0)
     out = law.initialize(0.0, vy_d=10.0)
     assert out["v_q"] == pytest.approx(10.0, abs=1e-15)
     assert out["psi_d"] == pytest.approx(math.pi / 2, abs=1e-15)
     assert out["tau_psi"] == pytest.approx(1.5 * 2.0 * math.tanh(math.pi / 2) / 0.25**2, rel=1e-15)
     # position error: u = -K_p S - K_s tanh(S/phi) + v_d, then W_hat = h_c Lambda S
-    law = ControllerLaw()
+    law = ControllerLaw(discretisation=0)
     s = (0.1, -0.3)
     law.initialize(0.0)
     out = law.do_step(0.0, H, x=s[0], y=s[1], vx_d=12.0)
@@ -156,7 +159,7 @@ def test_law_wrap_is_half_open():
 def test_law_filter_propagation_matches_the_ode():
     """The closed-form filter step against numerical integration of
     f'' = w^2 (psi_d - f) - 2 w f' with psi_d held."""
-    law = ControllerLaw(omega_f=7.0, h_c=0.05)
+    law = ControllerLaw(omega_f=7.0, h_c=0.05, discretisation=0)
     law.initialize(0.0, vx_d=1.0)
     law.do_step(0.0, 0.05, vx_d=1.0)              # psi_d = 0, filter at rest
     law.do_step(0.05, 0.05, vx_d=1.0, vy_d=1.0)   # psi_d jumps to pi/4
@@ -172,6 +175,30 @@ def test_law_filter_propagation_matches_the_ode():
     tau = w * w * (psi_d - f) - 2 * w * fd - 2 * z / 0.25**2
     assert abs(tau) < 50.0
     assert out["tau_psi"] == pytest.approx(tau, abs=1e-8)
+
+
+def test_law_mid_step_filter_ramp_matches_the_ode():
+    """The mid-step law's filter step (a ramp input, exactly) against numerical integration."""
+    w, T, p0, slope, f0, fd0 = 9.0, 0.07, 0.3, -2.0, 0.1, 0.5
+    f, fd, fdd = ControllerLaw._filter_ramp(w, T, p0, slope, f0, fd0)
+    sol = solve_ivp(lambda t, s: [s[1], w * w * (p0 + slope * t - s[0]) - 2 * w * s[1]], (0.0, T), [f0, fd0],
+                    rtol=1e-12, atol=1e-14)
+    assert f == pytest.approx(sol.y[0, -1], abs=1e-11) and fd == pytest.approx(sol.y[1, -1], abs=1e-10)
+    assert fdd == pytest.approx(w * w * (p0 + slope * T - f) - 2 * w * fd, abs=1e-12)
+
+
+def test_law_mid_step_by_hand_straight_ahead_and_turn():
+    """Straight ahead nothing moves; a heading error: the torque is the law on the heading and rate
+    predicted at mid-step under that torque itself (the fixed point)."""
+    law = ControllerLaw()
+    out = law.initialize(0.0, vx_d=12.0)
+    assert out == {"v_q": 12.0, "tau_psi": 0.0, "psi_d": 0.0, "e_r": 0.0, "w_hat_x": 0.0, "w_hat_y": 0.0,
+                   "s_x": 0.0, "s_y": 0.0}
+    out = ControllerLaw(heading_ff=False).initialize(0.0, vy_d=10.0)
+    tau, half = out["tau_psi"], 0.005
+    z = 0.25 * (tau * half) + math.tanh(tau * half * half / 2 - math.pi / 2)
+    assert tau == pytest.approx(-2.0 * z / 0.25**2, rel=1e-4)  # four iterations of a 0.04 contraction
+    assert out["e_r"] == pytest.approx(tau * half, rel=1e-4)
 
 
 # -- properties, on the FMU ------------------------------------------------
@@ -196,7 +223,7 @@ def test_heading_error_across_pi(ctrl):
 def test_psi_d_is_continuous_when_the_raw_heading_crosses_pi(ctrl, turns):
     n = 400
     chi0 = 3.0
-    params = {"heading_ff": True}
+    params = {"heading_ff": True, "discretisation": 1}
     law = ControllerLaw(**params)
     inputs = {"psi": chi0, "vx_d": 12.0 * math.cos(chi0), "vy_d": 12.0 * math.sin(chi0)}
     assert_agree(start(ctrl, params, **inputs), law.initialize(0.0, **inputs))
@@ -296,7 +323,7 @@ def test_bidirectional_flies_backwards(ctrl):
 
 def test_outputs_are_held_between_samples(ctrl):
     rng = random.Random(3)
-    params = {"h_c": 3 * H}
+    params = {"h_c": 3 * H, "discretisation": 1}
     law = ControllerLaw(**params)
     inputs = random_inputs(rng)
     prev = start(ctrl, params, **inputs)
@@ -324,7 +351,8 @@ def test_initial_outputs_equal_those_after_the_first_step(ctrl, h_over_h_c):
         params = random_params(rng, H)
         inputs = random_inputs(rng)
         init = start(ctrl, params, 0.7, **inputs)
-        assert (init["w_hat_x"], init["w_hat_y"]) == (params["w_hat_x0"], params["w_hat_y0"])
+        if params["discretisation"] == 0 or not params["adaptive"]:  # mid-step: W_hat at t + h_c/2
+            assert (init["w_hat_x"], init["w_hat_y"]) == (params["w_hat_x0"], params["w_hat_y0"])
         assert step(ctrl, h_over_h_c * params["h_c"]) == init
 
 

@@ -43,6 +43,9 @@ from windquad_cosim.study.monolithic import default_parameters, recording_times,
 
 REPO_ROOT = project_root()
 STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
+# the sample-and-hold controller with the topological Gauss-Seidel order (the wind before the plant):
+# the first-order tests below are of that law (controller.discretisation = 0, kept as an option)
+OLD = {"controller.discretisation": 0, "master.order": []}
 SINUSOID = {"reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0, "controller.sliding": True,
             "controller.phi": 0.2}
 
@@ -161,7 +164,7 @@ def test_straight_line_agrees_to_first_order(algorithm, constant):
     position (measured C = 11.3 / 12.7 m/s) and 15 m/s^2 * h on W_hat (measured
     9.0 / 10.1)."""
     h = 0.001
-    spec, run = cosim({"master.stop_time": 25.0}, h, algorithm)
+    spec, run = cosim({"master.stop_time": 25.0, **OLD}, h, algorithm)
     ref = reference_for_spec(spec)
     d = position_difference(run, ref)
     assert d.max() < 20.0 * h
@@ -177,7 +180,7 @@ def test_sinusoid_with_sliding_agrees_to_first_order():
     h = 1 ms, 25 s. Tolerance 35 m/s * h on the position (measured C = 20.2 m/s)
     and 25 m/s^2 * h on W_hat."""
     h = 0.001
-    spec, run = cosim({"master.stop_time": 25.0, **SINUSOID}, h)
+    spec, run = cosim({"master.stop_time": 25.0, **SINUSOID, **OLD}, h)
     ref = reference_for_spec(spec)
     d = position_difference(run, ref)
     assert d.max() < 35.0 * h
@@ -192,12 +195,14 @@ STUDY = """
 name = "small_study"
 [master]
 stop_time = 12.0
+order = []
 [record]
 interval = 0.04
 [components.wind.parameters]
 t_change = 8.0
 [components.controller.parameters]
 sliding = false
+discretisation = 0
 [design]
 method = "grid"
 [design.values]
@@ -244,6 +249,36 @@ def test_small_step_size_study_is_first_order(tmp_path):
     md = (result.directory / "accuracy.md").read_text()
     assert "Observed order" in md and "accuracy.png" in md
     assert (result.directory / "accuracy.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# -- the mid-step controller (discretisation = 1, the default) --------------------------
+
+
+def test_mid_step_controller_is_second_order_under_gauss_seidel_zoh():
+    """The default master and controller on the straight line (adaptive only, 25 s, the wind
+    change at 20 s): the law held at mid-step is the midpoint rule, so the error falls as h^2."""
+    errors = []
+    steps = (0.02, 0.01, 0.005)
+    for h in steps:
+        spec, run = cosim({"master.stop_time": 25.0}, h)
+        errors.append(position_difference(run, reference_for_spec(spec)).max())
+    p, _, local = fit_order(steps, errors)
+    assert 1.8 <= p <= 2.6 and all(1.7 <= q <= 2.7 for q in local), (errors, p, local)
+    assert errors[1] < 0.005  # 10 ms: well below the sample-and-hold law's 11 cm
+
+
+@pytest.mark.parametrize("overrides, stop", [({"controller.sliding": True}, 40.0),
+                                             ({**SINUSOID, "controller.sliding": True}, 60.0)],
+                         ids=["straight_line", "sinusoid"])
+def test_paper_scenarios_at_10_ms_are_within_1_cm_rms_and_3_cm_max(overrides, stop):
+    """Both paper scenarios (adaptive + sliding mode; the sinusoid with the varying wind) at the
+    default 10 ms with the default master, against the continuous-time reference."""
+    spec, run = cosim({"master.stop_time": stop, **overrides}, 0.01)
+    d = position_difference(run, reference_for_spec(spec))
+    assert np.sqrt(np.mean(d ** 2)) < 0.01 and d.max() < 0.03
+    old_spec, old = cosim({"master.stop_time": stop, **overrides, **OLD}, 0.01)  # before: 2.6 cm, 19-21 cm
+    d_old = position_difference(old, reference_for_spec(old_spec))
+    assert np.sqrt(np.mean(d_old ** 2)) > 0.02 and d_old.max() > 0.15
 
 
 def test_fit_order_recovers_a_known_power():

@@ -163,7 +163,8 @@ def test_gauss_seidel_order_does_not_depend_on_a_swapped_controllers_declaration
             assert sim.exit_reason.value == "completed", sim.exit_message
         assert gauss_seidel_order(spec, {(c.source.component, c.source.variable): "continuous"
                                          for c in spec.connections})[0] == "controller"
-    c = run(STRAIGHT_LINE, {"controller.sliding": False, "controller.heading_ff": False, "master.stop_time": 25.0})
+    c = run(STRAIGHT_LINE, {"controller.sliding": False, "controller.heading_ff": False,
+                            "controller.discretisation": 0, "master.stop_time": 25.0})
     for col in ("plant.x", "plant.y", "plant.psi", "controller.v_q", "controller.tau_psi"):
         np.testing.assert_array_equal(flights[continuous_py_fmu][col], flights[py_fmu][col], err_msg=col)
         np.testing.assert_allclose(flights[continuous_py_fmu][col], c[col], rtol=0, atol=1e-9, err_msg=col)
@@ -182,11 +183,13 @@ def test_check_interface_warns_of_continuous_controller_outputs(py_fmu, continuo
 
 
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
-    """The template is docs/model.md section 4 with sliding = false, heading_ff = false:
-    the C controller with those switches flies the same flight, to rounding."""
+    """The template is docs/model.md section 4 with sliding = false, heading_ff = false, sampled
+    and held: the C controller with those switches (and discretisation = 0) flies the same flight,
+    to rounding."""
     for scenario in ({}, {"master.stop_time": 60.0, "reference.shape": 1, "wind.a_x": 1.0, "wind.a_y": 1.0}):
         py = run(comparison_system, {"controller.fmu": str(py_fmu), **scenario})
-        c = run(comparison_system, {"controller.sliding": False, "controller.heading_ff": False, **scenario})
+        c = run(comparison_system, {"controller.sliding": False, "controller.heading_ff": False,
+                                    "controller.discretisation": 0, **scenario})
         for col in ("plant.x", "plant.y", "plant.psi", "controller.v_q", "controller.tau_psi",
                     "controller.w_hat_x", "controller.w_hat_y"):
             np.testing.assert_allclose(py[col], c[col], rtol=0, atol=1e-9, err_msg=col)

@@ -34,13 +34,18 @@ def test_the_step_size_study_joins_the_reproduction(results, tmp_path):
     small.write_text(f'extends = "{REPO_ROOT / "experiments" / "step_size_study.toml"}"\n'
                      '[campaign]\nname = "step_size_study"\n[master]\nstop_time = 10.0\n'
                      '[design]\nmethod = "grid"\n[design.values]\n"master.step" = [0.02, 0.01]\n'
+                     '"controller.discretisation" = [0, 1]\n'
                      '[design.links]\n"controller.h_c" = "master.step"\n')
     run_campaign(load_experiment(small), CampaignOptions(out_dir=results, workers=2, progress=False))
     md, _, _ = write_reproduction(results)
     section = md.read_text().split("## How much of it is the co-simulation?")[1].split("## ")[0]
-    row = next(line for line in section.splitlines() if line.startswith("| gauss-seidel | zoh |"))
-    order, constant = (float(c) for c in row.strip("|").split("|")[2:4])
+    rows = {line.split("|")[1].strip(): line for line in section.splitlines()
+            if line.startswith("| ") and "| gauss-seidel | zoh |" in line}
+    order, constant = (float(c) for c in rows["sample and hold"].strip("|").split("|")[3:5])
     assert 0.8 < order < 1.3 and 5.0 < constant < 20.0  # first order, about 11 m/s x step
+    # the mid-step controller, the default since issue #15: second order (the midpoint rule)
+    order = float(rows["mid-step"].strip("|").split("|")[3])
+    assert 1.6 < order < 2.8
 
 
 @pytest.mark.slow

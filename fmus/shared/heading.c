@@ -65,6 +65,82 @@ void heading_sample(Variables *v, HeadingState *h, const double u[2]) {
     h->started = true;
 }
 
+/* The critically damped filter f'' = w^2 (p - f) - 2 w f' over T, exactly, for the ramp
+ * input p(t) = p0 + s t: with eps = f - p + 2 s / w (the offset a ramp settles to removed),
+ * [eps, eps'](T) = exp(-wT) [[1 + wT, T], [-w^2 T, 1 - wT]] [eps, eps'](0). */
+static void filter_ramp(double w, double T, double p0, double s, double *f, double *fd, double *fdd) {
+    const double wT = w * T, E = exp(-wT), p1 = p0 + s * T;
+    const double e0 = *f - p0 + 2.0 * s / w, ed0 = *fd - s;
+    const double e1 = E * ((1.0 + wT) * e0 + T * ed0), ed1 = E * (-w * w * T * e0 + (1.0 - wT) * ed0);
+    *f = p1 + e1 - 2.0 * s / w;
+    *fd = ed1 + s;
+    if (fdd) *fdd = w * w * (p1 - *f) - 2.0 * w * *fd;
+}
+
+/* raw heading and v_q of an outer-loop vector (the bidirectional flip included) */
+static double heading_of(const Variables *v, const double u[2], double fallback, double *v_q) {
+    double raw = (u[0] == 0.0 && u[1] == 0.0) ? fallback : atan2(u[1], u[0]);
+    *v_q = hypot(u[0], u[1]);
+    if (v->bidirectional && fabs(wrap(raw - v->psi)) > PI / 2.0) {
+        raw = wrap(raw + PI);
+        *v_q = -*v_q;
+    }
+    return raw;
+}
+
+/* Mid-step discretisation: the outputs held over [t_k, t_k + h_c] are the continuous law at
+ * t_k + h_c/2, the midpoint rule for what the plant integrates, so the sampled loop is a second-order
+ * approximation of the continuous one instead of a first-order one.
+ * - psi_d: P_k from u_mid (the outer loop predicted at mid-step by the model), unwrapped as above;
+ * - command filter: driven by the ramp through the mid-step commands P_{k-1}, P_k (not by a held
+ *   psi_d), propagated exactly over the step just elapsed; psi_d', psi_d'' are its values at mid-step;
+ *   the first sample starts it at rest on psi_d(t_0) (from u_now), with the ramp from there to P_0;
+ * - torque: tau = sat(I_z (psi_d'' - 2 z / eps^2)) with z, e1, e2 on the heading and rate the plant
+ *   reaches at mid-step under tau itself (psi + r h/2 + tau h^2/(8 I_z), r + tau h/(2 I_z)): a fixed
+ *   point, contracting by about h/eps (0.04 at the defaults), iterated four times from the last tau. */
+void heading_sample_mid(Variables *v, HeadingState *h, const double u_now[2], const double u_mid[2]) {
+    const double w = v->omega_f, eps = v->eps, hc = v->h_c, half = 0.5 * v->h_c;
+    double v_q, v_q0, raw, P, slope, p_k, fm, fdm, fddm, dpsi_d, ddpsi_d, tau, e2 = 0.0;
+    int i;
+
+    raw = heading_of(v, u_mid, h->started ? h->raw : v->psi, &v_q);
+    if (h->started) {
+        P = h->psi_d + wrap(raw - h->raw);
+        slope = (P - h->psi_d) / hc;
+        filter_ramp(w, hc, h->psi_d - slope * half, slope, &h->f, &h->fd, NULL);  /* [t_{k-1}, t_k] */
+        p_k = P - slope * half;
+    } else {
+        const double raw0 = heading_of(v, u_now, v->psi, &v_q0);
+        p_k = raw0 + TWO_PI * rint((v->psi - raw0) / TWO_PI);
+        h->f = p_k;
+        h->fd = 0.0;
+        h->tau = 0.0;
+        P = p_k + wrap(raw - raw0);
+        slope = (P - p_k) / half;
+    }
+    fm = h->f;
+    fdm = h->fd;
+    filter_ramp(w, half, p_k, slope, &fm, &fdm, &fddm);  /* [t_k, t_k + h_c/2] */
+    dpsi_d = v->heading_ff ? fdm : 0.0;
+    ddpsi_d = v->heading_ff ? fddm : 0.0;
+
+    tau = h->tau;
+    for (i = 0; i < 4; i++) {
+        const double acc = tau / v->I_z;
+        const double r_m = v->r + acc * half, psi_m = v->psi + v->r * half + 0.5 * acc * half * half;
+        e2 = r_m - dpsi_d;
+        tau = sat(v->I_z * (ddpsi_d - 2.0 * (eps * e2 + tanh(wrap(psi_m - raw))) / (eps * eps)), v->tau_max);
+    }
+    v->tau_psi = tau;
+    v->v_q = v_q;
+    v->psi_d = P;
+    v->e_r = e2;
+    h->psi_d = P;
+    h->raw = raw;
+    h->tau = tau;
+    h->started = true;
+}
+
 void heading_check(Instance *inst, const Variables *v, bool *warned) {
     if (!*warned && v->eps < sqrt(2.0 * v->I_z / v->tau_max)) {
         cosim_log(inst, STATUS_WARNING, "logStatusWarning",

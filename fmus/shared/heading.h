@@ -19,6 +19,7 @@ typedef struct {
     double psi_d;     /* unwrapped desired heading of the last sample */
     double f, fd;     /* command filter on psi_d: f ~ psi_d, fd ~ psi_d' */
     bool started;     /* a sample has been committed */
+    double tau;       /* mid-step discretisation: the last torque (the start of its fixed point) */
 } HeadingState;
 
 struct Instance;
@@ -30,6 +31,11 @@ double sat(double u, double limit);  /* to [-limit, limit] */
 /* One sample of the heading loop for the outer-loop vector u: writes v_q,
  * tau_psi, psi_d and e_r into v and commits the sample to h. */
 void heading_sample(Variables *v, HeadingState *h, const double u[2]);
+
+/* The same heading loop discretised for the hold (heading.c, docs/model.md section 4):
+ * u_mid is the outer-loop vector predicted at the middle of the coming hold, u_now the one
+ * at the sample (used only at the first sample, to start the command filter). */
+void heading_sample_mid(Variables *v, HeadingState *h, const double u_now[2], const double u_mid[2]);
 
 /* Logs once (per *warned) when eps is below docs/model.md section 4's bound. */
 void heading_check(struct Instance *inst, const Variables *v, bool *warned);

@@ -35,9 +35,49 @@ static double sw(double s, double phi) {
     return tanh(s / phi);
 }
 
+/* The mid-step discretisation (discretisation = 1, docs/model.md section 4): the outputs held
+ * over [t_k, t_k + h_c] are the law at t_k + h_c/2 on predicted values:
+ *   S_mid = S + (S - S_prev)/2 (the rate of S from the last two samples; S at the first),
+ *   W_hat(t_k) by the trapezoidal rule, W_hat_mid = W_hat + Lambda h_c/2 (S + S_mid)/2,
+ *   v_d,mid = v_d + a_d h_c/2 (the reference's acceleration inputs),
+ *   u_mid = -K_p S_mid - W_hat_mid - [sliding] K_s sw(S_mid) + v_d,mid,
+ * and the heading loop of heading_sample_mid (fmus/shared/heading.c). Outputs w_hat = W_hat_mid,
+ * s = S. A first-order hold on the commands is what this approximates: the plant (FMI 2.0 without
+ * setRealInputDerivatives, RK4 with held inputs) integrates held values only. */
+static void law_sample_mid(Variables *v, LawState *c) {
+    const double S[2] = {v->x - v->x_d, v->y - v->y_d};
+    const double vd[2] = {v->vx_d, v->vy_d}, ad[2] = {v->ax_d, v->ay_d};
+    const double Kp[2] = {v->K_p_x, v->K_p_y}, Ks[2] = {v->K_s_x, v->K_s_y};
+    const double Lambda[2] = {v->Lambda_x, v->Lambda_y};
+    const double half = 0.5 * v->h_c;
+    double u_now[2], u_mid[2], w_mid[2];
+    int i;
+
+    for (i = 0; i < 2; i++) {
+        double S_mid = S[i];
+        if (c->hd.started) {
+            S_mid = S[i] + 0.5 * (S[i] - c->S_prev[i]);
+            if (v->adaptive) c->w_hat[i] += v->h_c * Lambda[i] * 0.5 * (c->S_prev[i] + S[i]);
+        }
+        w_mid[i] = c->w_hat[i] + (v->adaptive ? Lambda[i] * half * 0.5 * (S[i] + S_mid) : 0.0);
+        u_now[i] = -Kp[i] * S[i] - c->w_hat[i] - (v->sliding ? Ks[i] * sw(S[i], v->phi) : 0.0) + vd[i];
+        u_mid[i] = -Kp[i] * S_mid - w_mid[i] - (v->sliding ? Ks[i] * sw(S_mid, v->phi) : 0.0) + vd[i] + ad[i] * half;
+        c->S_prev[i] = S[i];
+    }
+    heading_sample_mid(v, &c->hd, u_now, u_mid);
+    v->w_hat_x = w_mid[0];
+    v->w_hat_y = w_mid[1];
+    v->s_x = S[0];
+    v->s_y = S[1];
+}
+
 /* One sample: writes the outputs into v and advances c to the next sample. */
 void law_sample(Variables *v, LawState *c, bool fresh) {
     (void)fresh;  /* held inputs change nothing in this law */
+    if (v->discretisation == 1) {
+        law_sample_mid(v, c);
+        return;
+    }
     const double S[2] = {v->x - v->x_d, v->y - v->y_d};
     const double vd[2] = {v->vx_d, v->vy_d};
     const double Kp[2] = {v->K_p_x, v->K_p_y}, Ks[2] = {v->K_s_x, v->K_s_y};

@@ -25,7 +25,7 @@ def accuracy(results_dir: Path) -> None:
     md, png, errors, orders = write_accuracy(results_dir)
     click.echo(table(errors.to_dict("records"), error_columns(errors)))
     click.echo("")
-    click.echo("observed orders (theoretical 1: sampled-and-held controller at h_c = step):")
+    click.echo("observed orders (theoretical: 1 sample and hold; 2 mid-step under Gauss-Seidel zoh, else 1):")
     click.echo(table(orders.to_dict("records"), order_columns(orders)))
     click.echo(f"\nwrote {md}")
     click.echo(f"wrote {png}")

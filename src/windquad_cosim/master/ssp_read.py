@@ -421,9 +421,15 @@ class _Reader:
             where = f"{MASTER_ANNOTATION} annotation"
             for attr, key, kind in (("step", "step", float), ("algorithm", "algorithm", str),
                                     ("extrapolation", "extrapolation", str),
-                                    ("divergenceLimit", "divergence_limit", float)):
+                                    ("divergenceLimit", "divergence_limit", float),
+                                    ("errorEstimate", "error_estimate", str), ("errorOrder", "error_order", float)):
                 if m.get(attr) is not None:
                     master[key] = self._convert(m.get(attr), kind, f"{where}: {attr}")
+            if m.get("errorSeries") is not None:
+                master["error_series"] = m.get("errorSeries") == "true"
+            step_parameters = [e.get("name") for e in m.findall("wq:StepParameter", NS)]
+            if step_parameters:
+                master["step_parameters"] = step_parameters
             order = [e.get("name") for e in m.findall("wq:Order/wq:Element", NS)]
             if order:
                 master["order"] = order

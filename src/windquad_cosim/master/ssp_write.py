@@ -169,6 +169,12 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
         order = _el(ours, WQ, "Order")
         for name in m.order:
             _el(order, WQ, "Element", name=name)
+    if m.error_estimate != "none":  # the error estimate (master/richardson.py), written only when on
+        ours.set("errorEstimate", m.error_estimate)
+        ours.set("errorOrder", _number(m.error_order))
+        ours.set("errorSeries", "true" if m.error_series else "false")
+    for name in m.step_parameters:
+        _el(ours, WQ, "StepParameter", name=name)
     for name, comp in spec.components.items():
         if comp.step_multiple != 1:
             _el(ours, WQ, "StepMultiple", element=name, value=comp.step_multiple)

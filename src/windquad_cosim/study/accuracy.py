@@ -16,12 +16,15 @@ extrapolation) the observed order p is the least-squares slope of log(error)
 against log(step), error ~ C step^p, and the local orders between consecutive
 steps are log(e_i / e_j) / log(h_i / h_j).
 
-The theoretical order is 1: the controller is a sampled-data law (outputs held
-over h_c = step, W_hat by forward Euler), which is a first-order approximation
-of the continuous law the reference integrates; the master's coupling (one-step
-shifts of Jacobi and Gauss-Seidel, held inputs) is first order as well, and
-linear extrapolation cannot raise the order because the controller's outputs
-are discrete and always held. The plant's RK4 (h_int = 1 ms) is fourth order
+The theoretical order is 1 for the sample-and-hold controller
+(controller.discretisation = 0: outputs held over h_c = step, W_hat by forward
+Euler, psi_d held into the command filter), a first-order approximation of the
+continuous law the reference integrates. The mid-step controller
+(discretisation = 1, docs/model.md section 4) holds the law's value at the
+middle of the hold on predicted states: the midpoint rule, second order under
+Gauss-Seidel with zoh; Jacobi's one-step delay of every command and linear
+extrapolation (inputs already at mid-step, plus the controller's own half-step
+prediction) keep it first order. The plant's RK4 (h_int = 1 ms) is fourth order
 and negligible."""
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ METRICS = ("rms_pos_diff", "max_pos_diff", "max_w_hat_diff")
 # the run's own estimate of its error (master/richardson.py; NaN when the run had none)
 ESTIMATED = ("cosim_err_pos_max", "cosim_err_pos_rms")
 BAND = 2.0  # the estimate is validated when within this factor of the measured error
-THEORETICAL_ORDER = 1.0
+THEORETICAL_ORDER = 1.0  # of the sample-and-hold controller; 2 for the mid-step one under Gauss-Seidel, zoh
 
 
 def _scalar(value: Any) -> Any:
@@ -353,6 +356,73 @@ def order_columns(orders: pd.DataFrame) -> list[str]:
     return [c for c in orders.columns if not c.startswith("C_")] + ["C_max_pos"]
 
 
+# The paper's two scenarios at the default 10 ms step and master (Gauss-Seidel, zoh), each with
+# both discretisations of the controller and both Gauss-Seidel orders: the standard wiring's
+# (the plant before the wind) and the topological one (the wind first; what the standard wiring
+# had before), so that the issue's "before" is reproduced exactly and each change is seen alone.
+SCENARIOS = (("straight line (adaptive + sliding, 40 s)", "straight_line.toml", None),
+             ("sinusoid (adaptive + sliding, varying wind, 60 s)", "paper_sinusoid.toml", 2))
+VARIANTS = (("sample and hold, wind before plant (before)", 0, []),
+            ("sample and hold, plant before wind", 0, None),
+            ("mid-step, wind before plant", 1, []),
+            ("mid-step, plant before wind (the default)", 1, None))
+
+
+def scenario_comparison(experiments_dir: Path | str | None = None) -> pd.DataFrame:
+    """The rows of SCENARIOS x VARIANTS at 10 ms: RMS and max position difference to the
+    monolithic reference, when the max occurs, and each run's own error estimate."""
+    from ..campaign.experiment import load_experiment
+    from ..campaign.metrics import estimate_metrics
+    from ..master.richardson import estimate_run
+    from ..paths import project_root
+
+    folder = Path(experiments_dir) if experiments_dir else project_root() / "experiments"
+    rows = []
+    for label, file, point in SCENARIOS:
+        ref = None
+        for variant, disc, order in VARIANTS:
+            sets = {"controller.discretisation": disc, "master.error_estimate": "richardson", "master.step": 0.01,
+                    "controller.h_c": 0.01}
+            if order is not None:
+                sets["master.order"] = order
+            exp = load_experiment(folder / file, sets)
+            spec = exp.runs[point or 0].spec
+            table, status, message, est, _ = estimate_run(spec)
+            if status != "completed":
+                raise StudyError(f"{file} ({variant}): the run ended {status}: {message}")
+            if ref is None:
+                ref = reference_for_spec(spec)
+            d = differences(table.to_pandas(), ref, f"{file} ({variant})")
+            m = estimate_metrics(est.errors)
+            rows.append({"scenario": label, "controller and order": variant, "rms_pos_diff": d["rms_pos_diff"],
+                         "max_pos_diff": d["max_pos_diff"], "t_max_pos_diff": d["t_max_pos_diff"],
+                         "cosim_err_pos_rms": m["cosim_err_pos_rms"], "cosim_err_pos_max": m["cosim_err_pos_max"]})
+    return pd.DataFrame(rows)
+
+
+def _scenario_section(results_dir: Path) -> list[str]:
+    table = scenario_comparison()
+    table.to_json(results_dir / "scenarios.json", orient="records", indent=1)
+    shown = table.copy()
+    for c in ("rms_pos_diff", "max_pos_diff", "cosim_err_pos_rms", "cosim_err_pos_max"):
+        shown[c] = 100 * shown[c]
+    shown.columns = ["scenario", "controller and order", "RMS [cm]", "max [cm]", "t of max [s]",
+                     "estimated RMS [cm]", "estimated max [cm]"]
+    return [
+        "## The paper's two scenarios at 10 ms: before and after",
+        "",
+        "Default master (Gauss-Seidel, zoh, 10 ms, h_c = 10 ms), against the monolithic reference. "
+        "`controller.discretisation` 0 is the sample-and-hold law (kept as an option), 1 the mid-step law "
+        "(docs/model.md section 4). With the wind stepped before the plant, Gauss-Seidel hands the plant the "
+        "wind of t + h for the step [t, t + h): the static wind's change at 20 s arrives one step early, "
+        "|dW| h = 6.8 cm at t = 20.0 s, whatever the controller; the standard wiring therefore steps the "
+        "plant before the wind (`master.order`).",
+        "",
+        markdown_table(shown, list(shown.columns)),
+        "",
+    ]
+
+
 def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
     """The runs' own error estimates against the measured error, when the study has them."""
     done = errors[errors["ratio_max"].notna()]
@@ -376,9 +446,9 @@ def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
     ]
 
 
-def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, pd.DataFrame]:
-    """accuracy.md and accuracy.png in results_dir; returns their paths, the
-    per-run errors and the orders."""
+def write_accuracy(results_dir: Path | str, scenarios: bool = True) -> tuple[Path, Path, pd.DataFrame, pd.DataFrame]:
+    """accuracy.md and accuracy.png in results_dir (and with `scenarios` the paper's two scenarios
+    at 10 ms, scenarios.json); returns their paths, the per-run errors and the orders."""
     results_dir = Path(results_dir)
     manifest = _manifest(results_dir)
     errors = step_errors(results_dir)
@@ -407,15 +477,20 @@ def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, p
         "",
         "Least-squares slope of log(error) against log(step), error ~ C step^p; local orders of the "
         "max position difference between consecutive steps (largest step first). "
-        f"Theoretical order: {THEORETICAL_ORDER:g} (the controller samples and holds at h_c = step: a "
-        "first-order approximation of the continuous law; linear extrapolation does not apply to the "
-        "controller's discrete, always-held outputs).",
+        "Theoretical orders: 1 for the sample-and-hold controller (discretisation 0: its held outputs are "
+        "the law at the start of each hold, a first-order approximation of the continuous law); 2 for the "
+        "mid-step controller (discretisation 1: the law at the middle of the hold, the midpoint rule) "
+        "under Gauss-Seidel with zoh, where it reads its inputs at the sample instant and the plant gets its "
+        "commands in the same step; 1 for it under Jacobi (every command reaches the plant one step late) and "
+        "under linear extrapolation (its inputs are already extrapolated to mid-step, and its own "
+        "prediction adds another half step; the held wind is extrapolated across the change at 20 s).",
         "",
         markdown_table(orders, order_columns(orders)),
         "",
         f"![convergence]({png.name})",
         "",
         *_estimate_section(errors, results_dir),
+        *(_scenario_section(results_dir) if scenarios else []),
     ]
     md = results_dir / "accuracy.md"
     md.write_text("\n".join(text))

@@ -42,7 +42,7 @@ across them; they do not occur in the paper's scenarios.
 Parameters use the co-simulation's "component.parameter" keys; every default
 comes from fmus/models/*/model.toml (the single source the FMUs are built
 from). Parameters that only concern the discrete implementation (controller.h_c,
-plant.h_int, the turbulence's shape parameters and seed) are accepted and
+controller.discretisation, plant.h_int, the turbulence's shape parameters and seed) are accepted and
 ignored."""
 
 from __future__ import annotations
@@ -67,8 +67,8 @@ TWO_PI = 2.0 * math.pi
 
 # Parameters of the discrete implementation (or of the turbulence, refused when
 # on): they have no counterpart in the continuous reference.
-IGNORED = frozenset({"controller.h_c", "plant.h_int", "wind.h_turb", "wind.seed", "wind.L_u", "wind.L_v",
-                     "wind.V_turb"})
+IGNORED = frozenset({"controller.h_c", "controller.discretisation", "plant.h_int", "wind.h_turb", "wind.seed",
+                     "wind.L_u", "wind.L_v", "wind.V_turb"})
 
 # Columns, in the order the standard recording lists them (and a few more).
 COLUMNS = ("plant.x", "plant.y", "plant.psi", "plant.r", "plant.vx", "plant.vy", "plant.v_a",

@@ -250,21 +250,42 @@ def _accuracy_blocks(results_dir: Path) -> list[Block]:
 
     errors = step_errors(study)
     orders = observed_orders(errors)
-    at_default = errors[(errors["master.step"] - 0.01).abs() < 1e-12].set_index(
-        ["master.algorithm", "master.extrapolation"])["max_pos_diff"]
-    rows = [[str(r["master.algorithm"]), str(r["master.extrapolation"]), f"{r['order_max_pos']:.3f}",
-             f"{r['C_max_pos']:.3g}", f"{at_default.get((r['master.algorithm'], r['master.extrapolation'])):.3g}"]
+    disc = "controller.discretisation"
+    keys = ([disc] if disc in orders.columns else []) + ["master.algorithm", "master.extrapolation"]
+    at_default = errors[(errors["master.step"] - 0.01).abs() < 1e-12].set_index(keys)["max_pos_diff"]
+    names = {0: "sample and hold", 1: "mid-step"}
+    rows = [[*([names.get(int(r[disc]), str(r[disc]))] if disc in keys else []), str(r["master.algorithm"]),
+             str(r["master.extrapolation"]), f"{r['order_max_pos']:.3f}", f"{r['C_max_pos']:.3g}",
+             f"{at_default.get(tuple(r[k] for k in keys)):.3g}"]
             for _, r in orders.iterrows()]
+    default = at_default.get(tuple(([1] if disc in keys else []) + ["gauss-seidel", "zoh"]), at_default.min())
     blocks += [
         Para("The straight line with the wind change, co-simulated at communication steps from 40 ms to 0.5 ms "
              "(controller step linked), against `windquad_cosim.study.monolithic`: the same closed loop in continuous "
-             "time, solved by scipy to 1e-10, no FMU. The maximum position difference falls as C x step, first "
-             f"order as a sampled, zero-order-hold controller must; at the default 10 ms step it is at most "
-             f"{at_default.max():.2g} m, against the metres the claims measure. Results: "
-             "`step_size_study/accuracy.md`."),
-        Table(["algorithm", "extrapolation", "observed order (max position)", "C [m/s]",
-               "max difference at 10 ms [m]"], rows, [False, False, True, True, True]),
+             "time, solved by scipy to 1e-10, no FMU. With the sample-and-hold controller (`controller.discretisation "
+             "= 0`, the earlier default) the maximum position difference falls as C x step, first order; the "
+             "mid-step controller (`discretisation = 1`, docs/model.md section 4, the default) is second order under "
+             f"the default master (Gauss-Seidel, zoh; C in m/s2 then): at 10 ms {default:.2g} m at most, against "
+             "the metres the claims measure. Results: `step_size_study/accuracy.md`."),
+        Table([*(["controller"] if disc in keys else []), "algorithm", "extrapolation",
+               "observed order (max position)", "C [m/s^p]", "max difference at 10 ms [m]"], rows,
+              [False] * (len(keys)) + [True, True, True]),
     ]
+    scenarios = study / "scenarios.json"
+    if scenarios.exists():
+        table = pd.read_json(scenarios, orient="records")
+        blocks += [
+            Para("The paper's two scenarios at 10 ms with the default master, before (sample and hold, the wind "
+                 "stepped before the plant) and after (mid-step, the plant before the wind: the standard wiring's "
+                 "`master.order`), each change alone in between; `step_size_study/accuracy.md` says why the order "
+                 "matters."),
+            Table(["scenario", "controller and order", "RMS [cm]", "max [cm]", "t of max [s]", "estimated RMS [cm]",
+                   "estimated max [cm]"],
+                  [[r["scenario"], r["controller and order"], f"{100 * r['rms_pos_diff']:.3g}",
+                    f"{100 * r['max_pos_diff']:.3g}", f"{r['t_max_pos_diff']:g}", f"{100 * r['cosim_err_pos_rms']:.3g}",
+                    f"{100 * r['cosim_err_pos_max']:.3g}"] for _, r in table.iterrows()],
+                  [False, False, True, True, True, True, True]),
+        ]
     figure = study / "accuracy.png"
     if figure.exists():
         blocks.append(Image(figure.read_bytes(), "accuracy.png", "co-simulation error against the step"))
