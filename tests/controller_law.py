@@ -190,9 +190,9 @@ class ControllerLaw:
         for j in range(2):
             S_mid = S[j]
             if self.started:
-                S_mid = S[j] + 0.5 * (S[j] - self.S_prev[j])
+                S_mid = S[j] + (S[j] - self.S_prev[j]) * (half / self.h_prev)
                 if p["adaptive"]:
-                    self.w_hat[j] += h_c * Lam[j] * 0.5 * (self.S_prev[j] + S[j])
+                    self.w_hat[j] += self.h_prev * Lam[j] * 0.5 * (self.S_prev[j] + S[j])
             w_mid[j] = self.w_hat[j] + (Lam[j] * half * 0.5 * (S[j] + S_mid) if p["adaptive"] else 0.0)
             u_now[j] = -Kp[j] * S[j] - self.w_hat[j] - (Ks[j] * sw(S[j], p["phi"]) if p["sliding"] else 0.0) + vd[j]
             u_mid[j] = (-Kp[j] * S_mid - w_mid[j] - (Ks[j] * sw(S_mid, p["phi"]) if p["sliding"] else 0.0) + vd[j]
@@ -203,9 +203,10 @@ class ControllerLaw:
         self.psi_in = psi
         raw, v_q = self._heading_of(u_mid, self.raw if self.started else psi)
         if self.started:
+            back = 0.5 * self.h_prev
             P = self.psi_d + wrap(raw - self.raw)
-            slope = (P - self.psi_d) / h_c
-            self.f, self.fd, _ = self._filter_ramp(w, h_c, self.psi_d - slope * half, slope, self.f, self.fd)
+            slope = (P - self.psi_d) / (back + half)
+            self.f, self.fd, _ = self._filter_ramp(w, self.h_prev, self.psi_d - slope * back, slope, self.f, self.fd)
             p_k = P - slope * half
         else:
             raw0, _ = self._heading_of(u_now, psi)
@@ -224,6 +225,6 @@ class ControllerLaw:
             e2 = r_m - dpsi_d
             tau = sat(p["I_z"] * (ddpsi_d - 2.0 * (eps * e2 + math.tanh(wrap(psi_m - raw))) / (eps * eps)),
                       p["tau_max"])
-        self.psi_d, self.raw, self.tau, self.started = P, raw, tau, True
+        self.psi_d, self.raw, self.tau, self.started, self.h_prev = P, raw, tau, True, h_c
         return {"v_q": v_q, "tau_psi": tau, "psi_d": P, "e_r": e2, "w_hat_x": w_mid[0], "w_hat_y": w_mid[1],
                 "s_x": S[0], "s_y": S[1]}

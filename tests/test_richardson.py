@@ -25,7 +25,8 @@ from windquad_cosim.study.monolithic import reference_for_spec
 
 ROOT = project_root()
 LINE = ROOT / "experiments" / "straight_line.toml"
-NEW = ("error_estimate", "error_order", "error_series", "step_parameters")
+NEW = ("error_estimate", "error_order", "error_series", "step_parameters", "step_control", "tolerance",
+       "error_variables")
 
 
 def _old_run_id(spec, sha):

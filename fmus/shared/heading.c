@@ -99,15 +99,16 @@ static double heading_of(const Variables *v, const double u[2], double fallback,
  *   reaches at mid-step under tau itself (psi + r h/2 + tau h^2/(8 I_z), r + tau h/(2 I_z)): a fixed
  *   point, contracting by about h/eps (0.04 at the defaults), iterated four times from the last tau. */
 void heading_sample_mid(Variables *v, HeadingState *h, const double u_now[2], const double u_mid[2]) {
-    const double w = v->omega_f, eps = v->eps, hc = v->h_c, half = 0.5 * v->h_c;
+    const double w = v->omega_f, eps = v->eps, half = 0.5 * v->h_c;
     double v_q, v_q0, raw, P, slope, p_k, fm, fdm, fddm, dpsi_d, ddpsi_d, tau, e2 = 0.0;
     int i;
 
     raw = heading_of(v, u_mid, h->started ? h->raw : v->psi, &v_q);
-    if (h->started) {
+    if (h->started) {  /* P_{k-1} was the command at t_{k-1} + h_prev/2, P_k is at t_k + h_c/2 */
+        const double back = 0.5 * h->h_prev;
         P = h->psi_d + wrap(raw - h->raw);
-        slope = (P - h->psi_d) / hc;
-        filter_ramp(w, hc, h->psi_d - slope * half, slope, &h->f, &h->fd, NULL);  /* [t_{k-1}, t_k] */
+        slope = (P - h->psi_d) / (back + half);
+        filter_ramp(w, h->h_prev, h->psi_d - slope * back, slope, &h->f, &h->fd, NULL);  /* [t_{k-1}, t_k] */
         p_k = P - slope * half;
     } else {
         const double raw0 = heading_of(v, u_now, v->psi, &v_q0);
@@ -138,6 +139,7 @@ void heading_sample_mid(Variables *v, HeadingState *h, const double u_now[2], co
     h->psi_d = P;
     h->raw = raw;
     h->tau = tau;
+    h->h_prev = v->h_c;
     h->started = true;
 }
 
@@ -159,6 +161,8 @@ Status model_initialize(Instance *inst, ModelData *m) {
     memset(&m->c, 0, sizeof m->c);
     law_reset(&m->v, &m->c);
     m->k = 0;
+    m->t_base = inst->start_time;
+    m->h_used = m->v.h_c;
     probe = m->c;
     law_sample(&m->v, &probe, true);
     heading_check(inst, &m->v, &m->warned);
@@ -170,7 +174,20 @@ Status model_initialize(Instance *inst, ModelData *m) {
  * that adds up its time (t += h) takes neither two samples in one step nor
  * none after many steps (as the wind model does for turbulence). */
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
-    const int64_t n = (int64_t)ceil(cosim_grid(inst, t + h, inst->start_time, m->v.h_c));
+    int64_t n;
+    if (m->v.h_c != m->h_used) {  /* a tunable h_c was set in step mode: a new grid from the next sample */
+        const double next = m->t_base + (double)m->k * m->h_used;
+        if (cosim_grid(inst, t, next, m->h_used) != 0.0) {
+            cosim_log(inst, STATUS_ERROR, "logStatusError",
+                      "h_c changed from %g s to %g s at t = %g s, between two samples (the next is at %g s): "
+                      "it may change only at a sample instant", m->h_used, m->v.h_c, t, next);
+            return STATUS_ERROR;
+        }
+        m->t_base = next;
+        m->k = 0;
+        m->h_used = m->v.h_c;
+    }
+    n = (int64_t)ceil(cosim_grid(inst, t + h, m->t_base, m->v.h_c));
     if (n - m->k > 1 && !m->warned_held) {
         cosim_log(inst, STATUS_WARNING, "logStatusWarning",
                   "%lld samples of h_c = %g s in one communication step of %g s at t = %g s: they all see "

@@ -20,6 +20,7 @@ typedef struct {
     double f, fd;     /* command filter on psi_d: f ~ psi_d, fd ~ psi_d' */
     bool started;     /* a sample has been committed */
     double tau;       /* mid-step discretisation: the last torque (the start of its fixed point) */
+    double h_prev;    /* mid-step discretisation: h_c at the last sample (the interval since it) */
 } HeadingState;
 
 struct Instance;
@@ -54,6 +55,8 @@ void law_reset(const Variables *v, struct LawState *c);
         int64_t k;        /* index of the next sample, taken at start_time + k h_c */ \
         bool warned;      /* the eps warning has been logged */                       \
         bool warned_held; /* the several-samples-per-step warning has been logged */  \
+        double t_base;    /* samples at t_base + k h_c: the start, or where h_c changed */ \
+        double h_used;    /* the h_c of that grid (a tunable h_c may change at a sample) */ \
     } ModelData;
 
 #endif

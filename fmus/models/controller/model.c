@@ -55,9 +55,9 @@ static void law_sample_mid(Variables *v, LawState *c) {
 
     for (i = 0; i < 2; i++) {
         double S_mid = S[i];
-        if (c->hd.started) {
-            S_mid = S[i] + 0.5 * (S[i] - c->S_prev[i]);
-            if (v->adaptive) c->w_hat[i] += v->h_c * Lambda[i] * 0.5 * (c->S_prev[i] + S[i]);
+        if (c->hd.started) {  /* the last sample was h_prev ago (h_c may have changed since) */
+            S_mid = S[i] + (S[i] - c->S_prev[i]) * (half / c->hd.h_prev);
+            if (v->adaptive) c->w_hat[i] += c->hd.h_prev * Lambda[i] * 0.5 * (c->S_prev[i] + S[i]);
         }
         w_mid[i] = c->w_hat[i] + (v->adaptive ? Lambda[i] * half * 0.5 * (S[i] + S_mid) : 0.0);
         u_now[i] = -Kp[i] * S[i] - c->w_hat[i] - (v->sliding ? Ks[i] * sw(S[i], v->phi) : 0.0) + vd[i];

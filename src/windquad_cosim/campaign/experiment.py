@@ -228,15 +228,16 @@ def run_id_of(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
 
 
 # Master settings added after run ids were first pinned: hashed only when they change
-# something, so a run that does not use them keeps its id. The estimate's own settings
-# change nothing while the estimate is off.
-_ADDED_SETTINGS = ("error_estimate", "error_order", "error_series", "step_parameters")
+# something, so a run that does not use them keeps its id. While neither the error
+# estimate nor the adaptive step is on, none of them changes anything.
+_ADDED_SETTINGS = ("error_estimate", "error_order", "error_series", "step_parameters", "step_control", "tolerance",
+                   "error_variables")
 
 
 def _hashed_master(master) -> dict:
     out = asdict(master)
     defaults = asdict(type(master)())
-    off = out.get("error_estimate") == "none"
+    off = out.get("error_estimate") == "none" and out.get("step_control") == "fixed"
     for key in _ADDED_SETTINGS:
         if off or out.get(key) == defaults.get(key):
             out.pop(key, None)

@@ -45,7 +45,8 @@ from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
-               "write_s", "estimate_s", "reused")  # reused: the run's FMU instances were reset, not loaded
+               "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected",
+               "reused")  # reused: the run's FMU instances were reset, not loaded
 
 # unit and meaning of the columns of runs.parquet that are not values or metrics
 BOOKKEEPING_FIELDS = {
@@ -63,6 +64,8 @@ BOOKKEEPING_FIELDS = {
     "estimate_s": ("s", "wall-clock time of the error estimate's second pass at half the step (NaN without "
                         "master.error_estimate); wall_time_s includes it, so its cost as a ratio of the plain "
                         "run is estimate_s / (wall_time_s - estimate_s)"),
+    "adaptive_steps": ("-", "master.step_control = adaptive: the steps the run accepted (NaN for a fixed step)"),
+    "adaptive_rejected": ("-", "master.step_control = adaptive: the steps it rejected and took again at half"),
     "reused": ("-", "whether the run's FMU instances were reset from an earlier run instead of loaded"),
     "overrides": ("-", "the command line's --set values of the invocation that ran the run, as JSON"),
 }

@@ -103,6 +103,8 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     except SystemDescriptionError as exc:
         out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
         return out
+    if spec.master.step_control == "adaptive":
+        return _adaptive_run(task, spec, sim, pool, out, t0)
     try:
         sim.initialize()
         t1 = time.perf_counter()
@@ -123,6 +125,29 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
+            out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+        write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
+        out["write_s"] = time.perf_counter() - t2
+    out["wall_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def _adaptive_run(task: RunTask, spec, checked, pool, out: dict, t0: float) -> dict:
+    """A run with master.step_control = "adaptive" (master/adaptive.py); its steps in the row."""
+    from ..master.adaptive import run_adaptive
+
+    checked.close()  # the interface check is done; run_adaptive makes its own Simulation
+    try:
+        run = run_adaptive(spec, pool)
+    except SystemDescriptionError as exc:
+        out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
+        return out
+    out.update(status=run.status, message=run.message, step_s=run.seconds, adaptive_steps=len(run.steps),
+               adaptive_rejected=run.rejected)
+    table = run.table  # (an error estimate at half of a fixed step says nothing of an adaptive run: none)
+    if table.num_rows:
+        t2 = time.perf_counter()
+        if out["status"] in MEASURED:
             out.update(run_metrics(spec, table.to_pandas(), task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2

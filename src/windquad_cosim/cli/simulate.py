@@ -150,6 +150,16 @@ def _run(spec):
 
 
 def _run_pooled(spec, pool, Simulation):
+    if spec.master.step_control == "adaptive":
+        from ..errors import ExitReason
+        from ..master.adaptive import run_adaptive
+
+        run = run_adaptive(spec, pool)
+        hs = [h for _, h in run.steps]
+        click.echo(f"adaptive step: {len(hs)} steps accepted, {run.rejected} rejected, {min(hs, default=0):g} to "
+                   f"{max(hs, default=0):g} s (tolerance {spec.master.tolerance:g} on "
+                   f"{', '.join(spec.master.error_variables)})", err=True)
+        return run.table, ExitReason(run.status), run.message, None
     t0 = time.perf_counter()
     with Simulation(spec, pool=pool) as sim:
         for w in sim.warnings:

@@ -58,6 +58,12 @@ SETTINGS = {
     "master.error_series": (NO_UNIT, "whether the series carries the pointwise error estimate"),
     "master.step_parameters": (NO_UNIT, "component parameters that are the step (halved with it in the "
                                         "estimate's second pass), as a JSON list"),
+    "master.step_control": (NO_UNIT, "communication step: fixed, or adaptive (step doubling with FMU state "
+                                     "rollback; master/adaptive.py)"),
+    "master.tolerance": (NO_UNIT, "adaptive step: the bound on the error of master.error_variables over the "
+                                  "run, in their unit"),
+    "master.error_variables": (NO_UNIT, "adaptive step: the outputs whose error the tolerance bounds, as a JSON "
+                                        "list"),
     "record.interval": ("s", "recording interval of the series"),
 }
 STEP_MULTIPLE = (NO_UNIT, "the component steps every this many base steps (an integer count)")

@@ -119,6 +119,7 @@ MASTER = Table({
     "order": ListOf(STRING, "component names"), "divergence_limit": NUMBER,
     "error_estimate": STRING, "error_order": NUMBER, "error_series": BOOLEAN,
     "step_parameters": ListOf(STRING, "'comp.parameter' strings"),
+    "step_control": STRING, "tolerance": NUMBER, "error_variables": ListOf(STRING, "'comp.output' strings"),
 })
 
 _EXPERIMENT_ONLY = ("belongs to an experiment, which `windquad run-campaign` runs (or `windquad simulate "

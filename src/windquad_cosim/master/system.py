@@ -25,6 +25,7 @@ from .schema import SYSTEM, Table, schema_problems
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("zoh", "linear")
 ESTIMATES = ("none", "richardson")  # master.error_estimate (master/richardson.py)
+STEP_CONTROLS = ("fixed", "adaptive")  # master.step_control (master/adaptive.py)
 NOT_INHERITED = ("design", "campaign", "report")  # an experiment's design belongs to the file that states it
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.([^\s]+)\s*->\s*([A-Za-z_]\w*)\.([^\s]+)\s*$")
 
@@ -82,6 +83,11 @@ class MasterSettings:
     error_order: float = 1.0
     error_series: bool = False
     step_parameters: list[str] = field(default_factory=list)
+    # the communication step: "fixed", or "adaptive" (master/adaptive.py: step doubling with FMU
+    # state rollback, the local error on error_variables kept within tolerance over the run)
+    step_control: str = "fixed"
+    tolerance: float = 1e-3
+    error_variables: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -269,6 +275,16 @@ def _estimate_problems(master: MasterSettings, components: dict[str, ComponentSp
     order = master.error_order
     if isinstance(order, bool) or not isinstance(order, (int, float)) or not 0 < order < 20:
         out.append(f"master.error_order must be a number in (0, 20), got {order!r}")
+    if master.step_control not in STEP_CONTROLS:
+        out.append(f"master.step_control must be one of {STEP_CONTROLS}, got {master.step_control!r}")
+    tol = master.tolerance
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not tol > 0:
+        out.append(f"master.tolerance must be a positive number, got {tol!r}")
+    if not isinstance(master.error_variables, list) or not all(
+            isinstance(n, str) and n.partition(".")[0] in components and n.partition(".")[2]
+            for n in master.error_variables):
+        out.append(f"master.error_variables must be a list of 'component.output' strings, got "
+                   f"{master.error_variables!r}")
     if not isinstance(master.step_parameters, list):
         out.append(f"master.step_parameters must be a list of 'comp.parameter' strings, got "
                    f"{master.step_parameters!r}")

@@ -423,6 +423,99 @@ def _scenario_section(results_dir: Path) -> list[str]:
     ]
 
 
+TOLERANCES = (1e-2, 1e-3, 1e-4)  # m: the adaptive step's tolerances the accuracy report measures
+
+
+def adaptive_comparison(results_dir: Path | str, errors: pd.DataFrame) -> pd.DataFrame:
+    """The adaptive step (master/adaptive.py) on the study's scenario with the default master and
+    controller, at each of TOLERANCES, next to the study's fixed steps: the error reached (against the
+    monolithic reference) and its cost (doStep calls per component, wall seconds)."""
+    import copy
+
+    from ..master.adaptive import run_adaptive
+
+    results_dir = Path(results_dir)
+    manifest = _manifest(results_dir)
+    runs = pd.read_parquet(results_dir / "runs.parquet")
+    disc = "controller.discretisation"
+    fixed = errors[(errors[ALGORITHM] == "gauss-seidel") & (errors[EXTRAPOLATION] == "zoh")
+                   & (errors["status"] == "completed")]
+    if disc in fixed.columns:
+        fixed = fixed[fixed[disc] == 1]
+    if fixed.empty:
+        return pd.DataFrame()
+    by_id = runs.set_index("run_id")
+    rows = []
+    for _, r in fixed.sort_values(STEP, ascending=False).iterrows():
+        span = by_id.loc[r["run_id"], "master.stop_time"] - by_id.loc[r["run_id"], "master.start_time"]
+        rows.append({"step control": "fixed", "step or tolerance": f"{r[STEP]:g} s",
+                     "steps per component": int(round(span / r[STEP])), "rejected": 0,
+                     "wall_s": float(by_id.loc[r["run_id"], "step_s"]), "max_pos_diff": r["max_pos_diff"],
+                     "rms_pos_diff": r["rms_pos_diff"]})
+    spec = run_spec(manifest, runs[runs["run_id"] == fixed["run_id"].iloc[0]].iloc[0])
+    ref = reference_for_spec(spec)
+    for tol in TOLERANCES:
+        s = copy.deepcopy(spec)
+        s.master.step_control, s.master.tolerance = "adaptive", tol
+        s.master.error_variables = s.master.error_variables or ["plant.x", "plant.y"]  # what the study measures
+        run = run_adaptive(s)
+        if run.status != "completed":
+            raise StudyError(f"adaptive step, tolerance {tol:g}: the run ended {run.status}: {run.message}")
+        d = differences(run.table.to_pandas(), ref, f"adaptive step, tolerance {tol:g}")
+        hs = [h for _, h in run.steps]
+        rows.append({"step control": "adaptive",
+                     "step or tolerance": f"{tol:g} m ({min(hs):.2g} to {max(hs):.2g} s)",
+                     "steps per component": run.calls, "rejected": run.rejected, "wall_s": run.seconds,
+                     "max_pos_diff": d["max_pos_diff"], "rms_pos_diff": d["rms_pos_diff"]})
+    return pd.DataFrame(rows)
+
+
+def plot_adaptive(table: pd.DataFrame, path: Path | str) -> Path:
+    """Error reached against cost, fixed and adaptive step, log-log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for kind, marker in (("fixed", "o-"), ("adaptive", "s--")):
+        part = table[table["step control"] == kind]
+        ax.loglog(part["steps per component"], part["max_pos_diff"], marker, label=f"{kind} step: max")
+        ax.loglog(part["steps per component"], part["rms_pos_diff"], marker, alpha=0.5, label=f"{kind} step: RMS")
+    ax.set_xlabel("doStep calls per component")
+    ax.set_ylabel("position difference to the monolithic reference [m]")
+    ax.set_title("Error reached against cost (Gauss-Seidel, zoh, mid-step controller)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _adaptive_section(results_dir: Path, errors: pd.DataFrame) -> list[str]:
+    table = adaptive_comparison(results_dir, errors)
+    if table.empty:
+        return []
+    png = plot_adaptive(table, results_dir / "accuracy_adaptive.png")
+    table.to_json(results_dir / "adaptive.json", orient="records", indent=1)
+    return [
+        "## Adaptive step against fixed step",
+        "",
+        "`master.step_control = \"adaptive\"` (master/adaptive.py): from each communication point one step of H "
+        "and, from the saved FMU state, two of H/2; their difference on plant.x, plant.y is the local error, "
+        "kept within tolerance x H / (run time), else the step is rolled back and halved; the controller's h_c "
+        "follows the step (a tunable parameter). Each accepted step costs three component steps. Against the "
+        "study's fixed steps (Gauss-Seidel, zoh, mid-step controller), same scenario and reference:",
+        "",
+        markdown_table(table, list(table.columns)),
+        "",
+        f"![error against cost]({png.name})",
+        "",
+    ]
+
+
 def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
     """The runs' own error estimates against the measured error, when the study has them."""
     done = errors[errors["ratio_max"].notna()]
@@ -491,6 +584,7 @@ def write_accuracy(results_dir: Path | str, scenarios: bool = True) -> tuple[Pat
         "",
         *_estimate_section(errors, results_dir),
         *(_scenario_section(results_dir) if scenarios else []),
+        *(_adaptive_section(results_dir, errors) if scenarios else []),
     ]
     md = results_dir / "accuracy.md"
     md.write_text("\n".join(text))
