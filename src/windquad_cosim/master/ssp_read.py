@@ -422,7 +422,8 @@ class _Reader:
             for attr, key, kind in (("step", "step", float), ("algorithm", "algorithm", str),
                                     ("extrapolation", "extrapolation", str),
                                     ("divergenceLimit", "divergence_limit", float),
-                                    ("errorEstimate", "error_estimate", str), ("errorOrder", "error_order", float)):
+                                    ("errorEstimate", "error_estimate", str), ("errorOrder", "error_order", float),
+                                    ("stepControl", "step_control", str), ("tolerance", "tolerance", float)):
                 if m.get(attr) is not None:
                     master[key] = self._convert(m.get(attr), kind, f"{where}: {attr}")
             if m.get("errorSeries") is not None:
@@ -430,6 +431,9 @@ class _Reader:
             step_parameters = [e.get("name") for e in m.findall("wq:StepParameter", NS)]
             if step_parameters:
                 master["step_parameters"] = step_parameters
+            error_variables = [e.get("name") for e in m.findall("wq:ErrorVariable", NS)]
+            if error_variables:
+                master["error_variables"] = error_variables
             order = [e.get("name") for e in m.findall("wq:Order/wq:Element", NS)]
             if order:
                 master["order"] = order

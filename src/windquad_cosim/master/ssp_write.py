@@ -175,6 +175,11 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
         ours.set("errorSeries", "true" if m.error_series else "false")
     for name in m.step_parameters:
         _el(ours, WQ, "StepParameter", name=name)
+    if m.step_control != "fixed":  # the adaptive step (master/adaptive.py), written only when on
+        ours.set("stepControl", m.step_control)
+        ours.set("tolerance", _number(m.tolerance))
+    for name in m.error_variables:
+        _el(ours, WQ, "ErrorVariable", name=name)
     for name, comp in spec.components.items():
         if comp.step_multiple != 1:
             _el(ours, WQ, "StepMultiple", element=name, value=comp.step_multiple)
