@@ -14,14 +14,12 @@ for every recorded Float64 column this is the pointwise estimate
 hence of h/2). The campaign layer summarises it (cosim_err_* in runs.parquet).
 
 Cost: the second pass has twice the steps of the first, so a run with its
-estimate costs about three plain runs. The second pass reuses the first pass's
-FMU instances when a pool is given (reset, not reloaded). It does not start
-from the first pass's FMU state (fmi2GetFMUstate after initialisation): a
-step parameter such as the controller's h_c is a fixed parameter, which FMI
-does not allow to change once initialised, so the state at h is not the start
-of the run at h/2; and the set-up it would save (a reset and the
-initialisation, about a millisecond) is a small part of a pass (bench/: the
-cost as a ratio of the plain run).
+estimate costs about three plain runs (bench/estimate.py measures 2.8). The second
+pass reuses the first pass's FMU instances when a pool is given (reset, not
+reloaded), but it is a second pass: it does not start from the first pass's FMU
+state after initialisation. That would need a Simulation that starts stepping from
+restored states with another step and another (tunable) h_c, and would save the
+reset and the initialisation, about a millisecond of a pass of some 60 ms.
 
 Nothing here is specific to windquad: which columns are the position or the
 heading is the campaign's business."""
