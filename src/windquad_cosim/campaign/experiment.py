@@ -292,12 +292,29 @@ def run_id_text(spec: SystemSpec, fmu_sha256: dict[str, str]) -> str:
                            **({"sampled": c.sampled} if c.sampled is not None else {})}  # it fixes the order
                        for n, c in sorted(spec.components.items())},
         "connections": sorted(str(c) for c in spec.connections),
-        # the loop (master.kernel) gives the same results bit for bit: not part of the id
-        "master": {k: v for k, v in asdict(spec.master).items() if k != "kernel"},
+        "master": _hashed_master(spec.master),
         "record": [str(e) for e in spec.record],
         "interval": spec.output_interval,
     }
     return json.dumps(_normalised(content), sort_keys=True, default=str)
+
+
+# Master settings added after run ids were first pinned: hashed only when they change
+# something, so a run that does not use them keeps its id. While neither the error
+# estimate nor the adaptive step is on, none of them changes anything.
+_ADDED_SETTINGS = ("error_estimate", "error_order", "error_series", "step_parameters", "step_control", "tolerance",
+                   "error_variables")
+
+
+def _hashed_master(master) -> dict:
+    out = asdict(master)
+    out.pop("kernel", None)  # the loop (master.kernel) gives the same results bit for bit: not part of the id
+    defaults = asdict(type(master)())
+    off = out.get("error_estimate") == "none" and out.get("step_control") == "fixed"
+    for key in _ADDED_SETTINGS:
+        if off or out.get(key) == defaults.get(key):
+            out.pop(key, None)
+    return out
 
 
 def _normalised(value):

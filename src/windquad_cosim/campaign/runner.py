@@ -45,12 +45,13 @@ from ..paths import project_root
 from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
-from .metrics import METRIC_BY_NAME, METRIC_NAMES
+from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
 from .worker import RunTask, stop_all, supervised_batch, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
-               "write_s", "reused", "loop")  # reused: the run's FMU instances were reset, not loaded
+               "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected",
+               "reused", "loop")  # reused: the run's FMU instances were reset, not loaded
 
 # unit and meaning of the columns of runs.parquet that are not values or metrics
 BOOKKEEPING_FIELDS = {
@@ -65,6 +66,11 @@ BOOKKEEPING_FIELDS = {
     "init_s": ("s", "wall-clock time of the initialisation mode"),
     "step_s": ("s", "wall-clock time of the stepping"),
     "write_s": ("s", "wall-clock time to measure the metrics and write the series"),
+    "estimate_s": ("s", "wall-clock time of the error estimate's second pass at half the step (NaN without "
+                        "master.error_estimate); wall_time_s includes it, so its cost as a ratio of the plain "
+                        "run is estimate_s / (wall_time_s - estimate_s)"),
+    "adaptive_steps": ("-", "master.step_control = adaptive: the steps the run accepted (NaN for a fixed step)"),
+    "adaptive_rejected": ("-", "master.step_control = adaptive: the steps it rejected and took again at half"),
     "reused": ("-", "whether the run's FMU instances were reset from an earlier run instead of loaded"),
     "loop": ("-", "the stepping loop that ran the run: native (the C kernel) or python (master.kernel, and why "
                   "not native: the journal's loop_reason)"),
@@ -158,7 +164,7 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
         row[f"{name}.fmu"] = _display_path(fmu)
         row[f"{name}.fmu_sha256"] = run.fmu_sha256[name]
     row["overrides"] = json.dumps(entry.get("overrides", exp.overrides), sort_keys=True, default=str)
-    for name in METRIC_NAMES:
+    for name in METRIC_NAMES + ESTIMATE_NAMES:
         value = entry.get(name)
         row[name] = float(value) if value is not None else float("nan")
     return row

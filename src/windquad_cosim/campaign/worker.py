@@ -103,6 +103,8 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     except SystemDescriptionError as exc:
         out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
         return out
+    if spec.master.step_control == "adaptive":
+        return _adaptive_run(task, spec, sim, pool, out, t0)
     try:
         sim.initialize()
         t1 = time.perf_counter()
@@ -120,6 +122,8 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         if sim.recorder is not None and sim.recorder.started:
             table = sim.table()
         sim.close()
+    if spec.master.error_estimate != "none" and out["status"] in MEASURED and table is not None:
+        table = _with_estimate(spec, table, out, pool)
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
@@ -129,6 +133,46 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         out["series"] = True  # the journal entry promises a readable series file
     out["wall_time_s"] = time.perf_counter() - t0
     return out
+
+
+def _adaptive_run(task: RunTask, spec, checked, pool, out: dict, t0: float) -> dict:
+    """A run with master.step_control = "adaptive" (master/adaptive.py); its steps in the row."""
+    from ..master.adaptive import run_adaptive
+
+    checked.close()  # the interface check is done; run_adaptive makes its own Simulation
+    try:
+        run = run_adaptive(spec, pool)
+    except SystemDescriptionError as exc:
+        out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
+        return out
+    out.update(status=run.status, message=run.message, step_s=run.seconds, adaptive_steps=len(run.steps),
+               adaptive_rejected=run.rejected)
+    table = run.table  # (an error estimate at half of a fixed step says nothing of an adaptive run: none)
+    if table.num_rows:
+        t2 = time.perf_counter()
+        if out["status"] in MEASURED:
+            out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+        write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
+        out["write_s"] = time.perf_counter() - t2
+    out["wall_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def _with_estimate(spec, table: pa.Table, out: dict, pool: InstancePool | None) -> pa.Table:
+    """The error estimate's second pass (master/richardson.py): cosim_err_* into the row,
+    its cost into estimate_s; the series gains the pointwise estimate when asked."""
+    from ..master import richardson
+    from .metrics import estimate_metrics
+
+    fine = richardson.run_fine(spec, pool)
+    out["estimate_s"] = fine.seconds
+    if fine.status != ExitReason.COMPLETED.value:
+        out["message"] = (out["message"] + "; " if out["message"] else "") + \
+            f"error estimate: the half-step pass ended {fine.status}" + (f": {fine.message}" if fine.message else "")
+        return table
+    est = richardson.pointwise(table, fine.table, float(spec.master.error_order))
+    out.update(estimate_metrics(est.errors))
+    return richardson.with_series(table, est) if spec.master.error_series else table
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h

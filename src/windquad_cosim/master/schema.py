@@ -118,6 +118,9 @@ MASTER = Table({
     "step": NUMBER, "stop_time": NUMBER, "start_time": NUMBER, "algorithm": STRING, "extrapolation": STRING,
     "order": ListOf(STRING, "component names"), "divergence_limit": NUMBER,
     "kernel": STRING,
+    "error_estimate": STRING, "error_order": NUMBER, "error_series": BOOLEAN,
+    "step_parameters": ListOf(STRING, "'comp.parameter' strings"),
+    "step_control": STRING, "tolerance": NUMBER, "error_variables": ListOf(STRING, "'comp.output' strings"),
 })
 
 TOP_KEYS = ("system", "components", "connections", "master", "record")

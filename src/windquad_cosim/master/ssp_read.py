@@ -451,9 +451,19 @@ class _Reader:
                                      f"{osp_step:g} of the same file")
             for attr, key, kind in (("step", "step", float), ("algorithm", "algorithm", str),
                                     ("extrapolation", "extrapolation", str),
-                                    ("divergenceLimit", "divergence_limit", float)):
+                                    ("divergenceLimit", "divergence_limit", float),
+                                    ("errorEstimate", "error_estimate", str), ("errorOrder", "error_order", float),
+                                    ("stepControl", "step_control", str), ("tolerance", "tolerance", float)):
                 if m.get(attr) is not None:
                     master[key] = self._convert(m.get(attr), kind, f"{where}: {attr}")
+            if m.get("errorSeries") is not None:
+                master["error_series"] = m.get("errorSeries") == "true"
+            step_parameters = [e.get("name") for e in m.findall("wq:StepParameter", NS)]
+            if step_parameters:
+                master["step_parameters"] = step_parameters
+            error_variables = [e.get("name") for e in m.findall("wq:ErrorVariable", NS)]
+            if error_variables:
+                master["error_variables"] = error_variables
             order = [e.get("name") for e in m.findall("wq:Order/wq:Element", NS)]
             if order:
                 master["order"] = order

@@ -16,12 +16,15 @@ extrapolation) the observed order p is the least-squares slope of log(error)
 against log(step), error ~ C step^p, and the local orders between consecutive
 steps are log(e_i / e_j) / log(h_i / h_j).
 
-The theoretical order is 1: the controller is a sampled-data law (outputs held
-over h_c = step, W_hat by forward Euler), which is a first-order approximation
-of the continuous law the reference integrates; the master's coupling (one-step
-shifts of Jacobi and Gauss-Seidel, held inputs) is first order as well, and
-linear extrapolation cannot raise the order because the controller's outputs
-are discrete and always held. The plant's RK4 (h_int = 1 ms) is fourth order
+The theoretical order is 1 for the sample-and-hold controller
+(controller.discretisation = 0: outputs held over h_c = step, W_hat by forward
+Euler, psi_d held into the command filter), a first-order approximation of the
+continuous law the reference integrates. The mid-step controller
+(discretisation = 1, docs/model.md section 4) holds the law's value at the
+middle of the hold on predicted states: the midpoint rule, second order under
+Gauss-Seidel with zoh; Jacobi's one-step delay of every command and linear
+extrapolation (inputs already at mid-step, plus the controller's own half-step
+prediction) keep it first order. The plant's RK4 (h_int = 1 ms) is fourth order
 and negligible."""
 
 from __future__ import annotations
@@ -43,7 +46,10 @@ STEP = "master.step"
 ALGORITHM = "master.algorithm"
 EXTRAPOLATION = "master.extrapolation"
 METRICS = ("rms_pos_diff", "max_pos_diff", "max_w_hat_diff")
-THEORETICAL_ORDER = 1.0
+# the run's own estimate of its error (master/richardson.py; NaN when the run had none)
+ESTIMATED = ("cosim_err_pos_max", "cosim_err_pos_rms")
+BAND = 2.0  # the estimate is validated when within this factor of the measured error
+THEORETICAL_ORDER = 1.0  # of the sample-and-hold controller; 2 for the mid-step one under Gauss-Seidel, zoh
 
 
 def _scalar(value: Any) -> Any:
@@ -131,6 +137,8 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
         for key in step_links(manifest):
             out[key] = _scalar(row[key])
         out.update({m: math.nan for m in METRICS}, t_max_pos_diff=math.nan)
+        for name in ESTIMATED:
+            out[name] = float(row[name]) if name in row.index and row[name] is not None else math.nan
         if row["status"] == "completed":
             key = _scenario_key(spec)
             if key not in references:
@@ -140,6 +148,8 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
         rows.append(out)
     table = pd.DataFrame(rows)
     table["max_pos_diff_per_step"] = table["max_pos_diff"] / table[STEP]
+    table["ratio_max"] = table["cosim_err_pos_max"] / table["max_pos_diff"]
+    table["ratio_rms"] = table["cosim_err_pos_rms"] / table["rms_pos_diff"]
     group = scenario_columns(manifest) + [ALGORITHM, EXTRAPOLATION]
     table = table.sort_values(group + [STEP], ascending=[True] * len(group) + [False]).reset_index(drop=True)
     table.attrs["group"] = group
@@ -147,12 +157,96 @@ def step_errors(results_dir: Path | str) -> pd.DataFrame:
     return table
 
 
+def estimate_check(results_dir: Path | str) -> pd.DataFrame:
+    """Every run of a campaign with an error estimate (master.error_estimate): its
+    estimated position error (cosim_err_pos_max, _rms) against the difference to the
+    monolithic reference, and their ratios; `note` says why a run has no reference
+    (sign(), turbulence, a swapped FMU: what the reference does not model)."""
+    from ..errors import MonolithicError
+
+    results_dir = Path(results_dir)
+    manifest = _manifest(results_dir)
+    runs = pd.read_parquet(results_dir / "runs.parquet")
+    references: dict[str, pd.DataFrame] = {}
+    rows = []
+    for _, row in runs.sort_values("index").iterrows():
+        out = {"run_id": row["run_id"], "status": row["status"]}
+        for key in manifest.get("swept", []):
+            out[key] = _scalar(row[key]) if key in row.index else None
+        out.update({name: float(row[name]) if name in row.index else math.nan for name in ESTIMATED})
+        out.update(rms_pos_diff=math.nan, max_pos_diff=math.nan, note="")
+        if row["status"] != "completed":
+            out["note"] = f"run {row['status']}"
+        elif math.isnan(out["cosim_err_pos_max"]):
+            out["note"] = "no error estimate (master.error_estimate = \"none\")"
+        else:
+            spec = run_spec(manifest, row)
+            try:
+                key = _scenario_key(spec)
+                if key not in references:
+                    references[key] = reference_for_spec(spec)
+            except MonolithicError as exc:
+                out["note"] = f"no reference: {str(exc).split(':')[0]}"
+            else:
+                path = results_dir / "timeseries" / f"{row['run_id']}.parquet"
+                d = differences(pd.read_parquet(path), references[key], str(path))
+                out.update(rms_pos_diff=d["rms_pos_diff"], max_pos_diff=d["max_pos_diff"])
+        rows.append(out)
+    table = pd.DataFrame(rows)
+    table["ratio_max"] = table["cosim_err_pos_max"] / table["max_pos_diff"]
+    table["ratio_rms"] = table["cosim_err_pos_rms"] / table["rms_pos_diff"]
+    return table
+
+
+def in_band(table: pd.DataFrame, band: float = BAND) -> pd.Series:
+    """Whether each run's estimate is within a factor `band` of its measured error (max and RMS);
+    NaN where there is no estimate or no measurement."""
+    ok = table[["ratio_max", "ratio_rms"]].apply(lambda r: (r >= 1 / band) & (r <= band))
+    measured = table[["ratio_max", "ratio_rms"]].notna().all(axis=1)
+    return ok.all(axis=1).where(measured)
+
+
+def plot_estimates(tables: dict[str, pd.DataFrame], path: Path | str, band: float = BAND) -> Path:
+    """Estimated against measured position error (max and RMS), one marker per run,
+    a series per label of `tables`, with the line of equality and the factor-`band` band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    markers = "osD^vP*X"
+    for ax, what in zip(axes, ("max", "rms")):
+        lo, hi = math.inf, 0.0
+        for i, (label, t) in enumerate(tables.items()):
+            ok = t[f"ratio_{what}"].notna()
+            x, y = t.loc[ok, f"{what}_pos_diff"], t.loc[ok, f"cosim_err_pos_{what}"]
+            if len(x):
+                ax.loglog(x, y, markers[i % len(markers)], label=label, alpha=0.8, linestyle="none")
+                lo, hi = min(lo, x.min(), y.min()), max(hi, x.max(), y.max())
+        if hi > 0:
+            line = np.array([lo / 2, hi * 2])
+            ax.loglog(line, line, color="k", linewidth=1, label="estimate = measured")
+            ax.fill_between(line, line / band, line * band, color="grey", alpha=0.2, label=f"factor {band:g}")
+        ax.set_xlabel(f"{'max' if what == 'max' else 'RMS'} position difference to the monolithic reference [m]")
+        ax.set_ylabel("estimated (Richardson, h and h/2) [m]")
+        ax.set_title(f"{'max' if what == 'max' else 'RMS'} position error: estimate against truth")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def _group_of(errors: pd.DataFrame) -> list[str]:
     """The columns that tell one convergence curve from another."""
     if "group" in errors.attrs:
         return list(errors.attrs["group"])
-    fixed = {"run_id", "status", STEP, "max_pos_diff_per_step", "t_max_pos_diff", *METRICS,
-             *errors.attrs.get("links", [])}
+    fixed = {"run_id", "status", STEP, "max_pos_diff_per_step", "t_max_pos_diff", *METRICS, *ESTIMATED,
+             "ratio_max", "ratio_rms", *errors.attrs.get("links", [])}
     return [c for c in errors.columns if c not in fixed]
 
 
@@ -253,17 +347,201 @@ def markdown_table(frame: pd.DataFrame, columns: list[str]) -> str:
 
 
 def error_columns(errors: pd.DataFrame) -> list[str]:
+    est = [c for c in (*ESTIMATED, "ratio_max", "ratio_rms") if errors[c].notna().any()]
     return [*_group_of(errors), STEP, "rms_pos_diff", "max_pos_diff", "t_max_pos_diff", "max_pos_diff_per_step",
-            "max_w_hat_diff", "status"]
+            "max_w_hat_diff", *est, "status"]
 
 
 def order_columns(orders: pd.DataFrame) -> list[str]:
     return [c for c in orders.columns if not c.startswith("C_")] + ["C_max_pos"]
 
 
-def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, pd.DataFrame]:
-    """accuracy.md and accuracy.png in results_dir; returns their paths, the
-    per-run errors and the orders."""
+# The paper's two scenarios at the default 10 ms step and master (Gauss-Seidel, zoh), each with
+# both discretisations of the controller and both Gauss-Seidel orders: the standard wiring's
+# (the plant before the wind) and the topological one (the wind first; what the standard wiring
+# had before), so that the issue's "before" is reproduced exactly and each change is seen alone.
+SCENARIOS = (("straight line (adaptive + sliding, 40 s)", "straight_line.toml", None),
+             ("sinusoid (adaptive + sliding, varying wind, 60 s)", "paper_sinusoid.toml", 2))
+VARIANTS = (("sample and hold, wind before plant (before)", 0, []),
+            ("sample and hold, plant before wind", 0, None),
+            ("mid-step, wind before plant", 1, []),
+            ("mid-step, plant before wind (the default)", 1, None))
+
+
+def scenario_comparison(experiments_dir: Path | str | None = None) -> pd.DataFrame:
+    """The rows of SCENARIOS x VARIANTS at 10 ms: RMS and max position difference to the
+    monolithic reference, when the max occurs, and each run's own error estimate."""
+    from ..campaign.experiment import load_experiment
+    from ..campaign.metrics import estimate_metrics
+    from ..master.richardson import estimate_run
+    from ..paths import project_root
+
+    folder = Path(experiments_dir) if experiments_dir else project_root() / "experiments"
+    rows = []
+    for label, file, point in SCENARIOS:
+        ref = None
+        for variant, disc, order in VARIANTS:
+            sets = {"controller.discretisation": disc, "master.error_estimate": "richardson", "master.step": 0.01,
+                    "controller.h_c": 0.01}
+            if order is not None:
+                sets["master.order"] = order
+            exp = load_experiment(folder / file, sets)
+            spec = exp.runs[point or 0].spec
+            table, status, message, est, _ = estimate_run(spec)
+            if status != "completed":
+                raise StudyError(f"{file} ({variant}): the run ended {status}: {message}")
+            if ref is None:
+                ref = reference_for_spec(spec)
+            d = differences(table.to_pandas(), ref, f"{file} ({variant})")
+            m = estimate_metrics(est.errors)
+            rows.append({"scenario": label, "controller and order": variant, "rms_pos_diff": d["rms_pos_diff"],
+                         "max_pos_diff": d["max_pos_diff"], "t_max_pos_diff": d["t_max_pos_diff"],
+                         "cosim_err_pos_rms": m["cosim_err_pos_rms"], "cosim_err_pos_max": m["cosim_err_pos_max"]})
+    return pd.DataFrame(rows)
+
+
+def _scenario_section(results_dir: Path) -> list[str]:
+    table = scenario_comparison()
+    table.to_json(results_dir / "scenarios.json", orient="records", indent=1)
+    shown = table.copy()
+    for c in ("rms_pos_diff", "max_pos_diff", "cosim_err_pos_rms", "cosim_err_pos_max"):
+        shown[c] = 100 * shown[c]
+    shown.columns = ["scenario", "controller and order", "RMS [cm]", "max [cm]", "t of max [s]",
+                     "estimated RMS [cm]", "estimated max [cm]"]
+    return [
+        "## The paper's two scenarios at 10 ms: before and after",
+        "",
+        "Default master (Gauss-Seidel, zoh, 10 ms, h_c = 10 ms), against the monolithic reference. "
+        "`controller.discretisation` 0 is the sample-and-hold law (kept as an option), 1 the mid-step law "
+        "(docs/model.md section 4). With the wind stepped before the plant, Gauss-Seidel hands the plant the "
+        "wind of t + h for the step [t, t + h): the static wind's change at 20 s arrives one step early, "
+        "|dW| h = 6.8 cm at t = 20.0 s, whatever the controller; the standard wiring therefore steps the "
+        "plant before the wind (`master.order`).",
+        "",
+        markdown_table(shown, list(shown.columns)),
+        "",
+    ]
+
+
+TOLERANCES = (1e-2, 1e-3, 1e-4)  # m: the adaptive step's tolerances the accuracy report measures
+
+
+def adaptive_comparison(results_dir: Path | str, errors: pd.DataFrame) -> pd.DataFrame:
+    """The adaptive step (master/adaptive.py) on the study's scenario with the default master and
+    controller, at each of TOLERANCES, next to the study's fixed steps: the error reached (against the
+    monolithic reference) and its cost (doStep calls per component, wall seconds)."""
+    import copy
+
+    from ..master.adaptive import run_adaptive
+
+    results_dir = Path(results_dir)
+    manifest = _manifest(results_dir)
+    runs = pd.read_parquet(results_dir / "runs.parquet")
+    disc = "controller.discretisation"
+    fixed = errors[(errors[ALGORITHM] == "gauss-seidel") & (errors[EXTRAPOLATION] == "zoh")
+                   & (errors["status"] == "completed")]
+    if disc in fixed.columns:
+        fixed = fixed[fixed[disc] == 1]
+    if fixed.empty:
+        return pd.DataFrame()
+    by_id = runs.set_index("run_id")
+    rows = []
+    for _, r in fixed.sort_values(STEP, ascending=False).iterrows():
+        span = by_id.loc[r["run_id"], "master.stop_time"] - by_id.loc[r["run_id"], "master.start_time"]
+        rows.append({"step control": "fixed", "step or tolerance": f"{r[STEP]:g} s",
+                     "steps per component": int(round(span / r[STEP])), "rejected": 0,
+                     "wall_s": float(by_id.loc[r["run_id"], "step_s"]), "max_pos_diff": r["max_pos_diff"],
+                     "rms_pos_diff": r["rms_pos_diff"]})
+    spec = run_spec(manifest, runs[runs["run_id"] == fixed["run_id"].iloc[0]].iloc[0])
+    ref = reference_for_spec(spec)
+    for tol in TOLERANCES:
+        s = copy.deepcopy(spec)
+        s.master.step_control, s.master.tolerance = "adaptive", tol
+        s.master.error_variables = s.master.error_variables or ["plant.x", "plant.y"]  # what the study measures
+        run = run_adaptive(s)
+        if run.status != "completed":
+            raise StudyError(f"adaptive step, tolerance {tol:g}: the run ended {run.status}: {run.message}")
+        d = differences(run.table.to_pandas(), ref, f"adaptive step, tolerance {tol:g}")
+        hs = [h for _, h in run.steps]
+        rows.append({"step control": "adaptive",
+                     "step or tolerance": f"{tol:g} m ({min(hs):.2g} to {max(hs):.2g} s)",
+                     "steps per component": run.calls, "rejected": run.rejected, "wall_s": run.seconds,
+                     "max_pos_diff": d["max_pos_diff"], "rms_pos_diff": d["rms_pos_diff"]})
+    return pd.DataFrame(rows)
+
+
+def plot_adaptive(table: pd.DataFrame, path: Path | str) -> Path:
+    """Error reached against cost, fixed and adaptive step, log-log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for kind, marker in (("fixed", "o-"), ("adaptive", "s--")):
+        part = table[table["step control"] == kind]
+        ax.loglog(part["steps per component"], part["max_pos_diff"], marker, label=f"{kind} step: max")
+        ax.loglog(part["steps per component"], part["rms_pos_diff"], marker, alpha=0.5, label=f"{kind} step: RMS")
+    ax.set_xlabel("doStep calls per component")
+    ax.set_ylabel("position difference to the monolithic reference [m]")
+    ax.set_title("Error reached against cost (Gauss-Seidel, zoh, mid-step controller)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _adaptive_section(results_dir: Path, errors: pd.DataFrame) -> list[str]:
+    table = adaptive_comparison(results_dir, errors)
+    if table.empty:
+        return []
+    png = plot_adaptive(table, results_dir / "accuracy_adaptive.png")
+    table.to_json(results_dir / "adaptive.json", orient="records", indent=1)
+    return [
+        "## Adaptive step against fixed step",
+        "",
+        "`master.step_control = \"adaptive\"` (master/adaptive.py): from each communication point one step of H "
+        "and, from the saved FMU state, two of H/2; their difference on plant.x, plant.y is the local error, "
+        "kept within tolerance x H / (run time), else the step is rolled back and halved; the controller's h_c "
+        "follows the step (a tunable parameter). Each accepted step costs three component steps. Against the "
+        "study's fixed steps (Gauss-Seidel, zoh, mid-step controller), same scenario and reference:",
+        "",
+        markdown_table(table, list(table.columns)),
+        "",
+        f"![error against cost]({png.name})",
+        "",
+    ]
+
+
+def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
+    """The runs' own error estimates against the measured error, when the study has them."""
+    done = errors[errors["ratio_max"].notna()]
+    if done.empty:
+        return ["The study's runs have no error estimate (`master.error_estimate = \"richardson\"` gives one)."]
+    ok = in_band(done)
+    worst = max(float(np.max(np.abs(np.log(done[c])))) for c in ("ratio_max", "ratio_rms"))
+    png = plot_estimates({", ".join(str(k) for k in (keys if isinstance(keys, tuple) else (keys,))): part
+                          for keys, part in done.groupby(_group_of(errors), sort=True, dropna=False)},
+                         results_dir / "accuracy_estimate.png")
+    return [
+        "## The error estimate against the measured error",
+        "",
+        "Each run's own estimate (`cosim_err_pos_max`, `cosim_err_pos_rms` in runs.parquet: Richardson "
+        "extrapolation from a second pass at half the step, master/richardson.py) divided by the difference "
+        f"to the monolithic reference (ratio_max, ratio_rms above). {int(ok.sum())} of {len(done)} runs are "
+        f"within a factor of {BAND:g} in both; the worst ratio is a factor {math.exp(worst):.3g} from 1.",
+        "",
+        f"![estimate against truth]({png.name})",
+        "",
+    ]
+
+
+def write_accuracy(results_dir: Path | str, scenarios: bool = True) -> tuple[Path, Path, pd.DataFrame, pd.DataFrame]:
+    """accuracy.md and accuracy.png in results_dir (and with `scenarios` the paper's two scenarios
+    at 10 ms, scenarios.json); returns their paths, the per-run errors and the orders."""
     results_dir = Path(results_dir)
     manifest = _manifest(results_dir)
     errors = step_errors(results_dir)
@@ -292,14 +570,21 @@ def write_accuracy(results_dir: Path | str) -> tuple[Path, Path, pd.DataFrame, p
         "",
         "Least-squares slope of log(error) against log(step), error ~ C step^p; local orders of the "
         "max position difference between consecutive steps (largest step first). "
-        f"Theoretical order: {THEORETICAL_ORDER:g} (the controller samples and holds at h_c = step: a "
-        "first-order approximation of the continuous law; linear extrapolation does not apply to the "
-        "controller's discrete, always-held outputs).",
+        "Theoretical orders: 1 for the sample-and-hold controller (discretisation 0: its held outputs are "
+        "the law at the start of each hold, a first-order approximation of the continuous law); 2 for the "
+        "mid-step controller (discretisation 1: the law at the middle of the hold, the midpoint rule) "
+        "under Gauss-Seidel with zoh, where it reads its inputs at the sample instant and the plant gets its "
+        "commands in the same step; 1 for it under Jacobi (every command reaches the plant one step late) and "
+        "under linear extrapolation (its inputs are already extrapolated to mid-step, and its own "
+        "prediction adds another half step; the held wind is extrapolated across the change at 20 s).",
         "",
         markdown_table(orders, order_columns(orders)),
         "",
         f"![convergence]({png.name})",
         "",
+        *_estimate_section(errors, results_dir),
+        *(_scenario_section(results_dir) if scenarios else []),
+        *(_adaptive_section(results_dir, errors) if scenarios else []),
     ]
     md = results_dir / "accuracy.md"
     md.write_text("\n".join(text))

@@ -246,30 +246,94 @@ def _accuracy_blocks(results_dir: Path) -> list[Block]:
     study = Path(results_dir) / "step_size_study"
     blocks: list[Block] = [Heading(2, "How much of it is the co-simulation?")]
     if not (study / "runs.parquet").exists():
-        return blocks + [Para("No step-size study in the results: `make accuracy` runs it.")]
+        return blocks + [Para("No step-size study in the results: `make accuracy` runs it.")] + \
+            _estimate_blocks(Path(results_dir), None)
     from .accuracy import observed_orders, step_errors
 
     errors = step_errors(study)
     orders = observed_orders(errors)
-    at_default = errors[(errors["master.step"] - 0.01).abs() < 1e-12].set_index(
-        ["master.algorithm", "master.extrapolation"])["max_pos_diff"]
-    rows = [[str(r["master.algorithm"]), str(r["master.extrapolation"]), f"{r['order_max_pos']:.3f}",
-             f"{r['C_max_pos']:.3g}", f"{at_default.get((r['master.algorithm'], r['master.extrapolation'])):.3g}"]
+    disc = "controller.discretisation"
+    keys = ([disc] if disc in orders.columns else []) + ["master.algorithm", "master.extrapolation"]
+    at_default = errors[(errors["master.step"] - 0.01).abs() < 1e-12].set_index(keys)["max_pos_diff"]
+    names = {0: "sample and hold", 1: "mid-step"}
+    rows = [[*([names.get(int(r[disc]), str(r[disc]))] if disc in keys else []), str(r["master.algorithm"]),
+             str(r["master.extrapolation"]), f"{r['order_max_pos']:.3f}", f"{r['C_max_pos']:.3g}",
+             f"{at_default.get(tuple(r[k] for k in keys)):.3g}"]
             for _, r in orders.iterrows()]
+    default = at_default.get(tuple(([1] if disc in keys else []) + ["gauss-seidel", "zoh"]), at_default.min())
     blocks += [
         Para("The straight line with the wind change, co-simulated at communication steps from 40 ms to 0.5 ms "
              "(controller step linked), against `windquad_cosim.study.monolithic`: the same closed loop in continuous "
-             "time, solved by scipy to 1e-10, no FMU. The maximum position difference falls as C x step, first "
-             f"order as a sampled, zero-order-hold controller must; at the default 10 ms step it is at most "
-             f"{at_default.max():.2g} m, against the metres the claims measure. Results: "
-             "`step_size_study/accuracy.md`."),
-        Table(["algorithm", "extrapolation", "observed order (max position)", "C [m/s]",
-               "max difference at 10 ms [m]"], rows, [False, False, True, True, True]),
+             "time, solved by scipy to 1e-10, no FMU. With the sample-and-hold controller (`controller.discretisation "
+             "= 0`, the earlier default) the maximum position difference falls as C x step, first order; the "
+             "mid-step controller (`discretisation = 1`, docs/model.md section 4, the default) is second order under "
+             f"the default master (Gauss-Seidel, zoh; C in m/s2 then): at 10 ms {default:.2g} m at most, against "
+             "the metres the claims measure. Results: `step_size_study/accuracy.md`."),
+        Table([*(["controller"] if disc in keys else []), "algorithm", "extrapolation",
+               "observed order (max position)", "C [m/s^p]", "max difference at 10 ms [m]"], rows,
+              [False] * (len(keys)) + [True, True, True]),
     ]
+    scenarios = study / "scenarios.json"
+    if scenarios.exists():
+        table = pd.read_json(scenarios, orient="records")
+        blocks += [
+            Para("The paper's two scenarios at 10 ms with the default master, before (sample and hold, the wind "
+                 "stepped before the plant) and after (mid-step, the plant before the wind: the standard wiring's "
+                 "`master.order`), each change alone in between; `step_size_study/accuracy.md` says why the order "
+                 "matters."),
+            Table(["scenario", "controller and order", "RMS [cm]", "max [cm]", "t of max [s]", "estimated RMS [cm]",
+                   "estimated max [cm]"],
+                  [[r["scenario"], r["controller and order"], f"{100 * r['rms_pos_diff']:.3g}",
+                    f"{100 * r['max_pos_diff']:.3g}", f"{r['t_max_pos_diff']:g}", f"{100 * r['cosim_err_pos_rms']:.3g}",
+                    f"{100 * r['cosim_err_pos_max']:.3g}"] for _, r in table.iterrows()],
+                  [False, False, True, True, True, True, True]),
+        ]
     figure = study / "accuracy.png"
     if figure.exists():
         blocks.append(Image(figure.read_bytes(), "accuracy.png", "co-simulation error against the step"))
-    return blocks
+    return blocks + _estimate_blocks(Path(results_dir), errors)
+
+
+ESTIMATED_CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh")
+
+
+def _estimate_blocks(results_dir: Path, study: pd.DataFrame | None) -> list[Block]:
+    """Every paper run's own error estimate (master.error_estimate) against its measured
+    difference to the monolithic reference, and the step-size study's, in one figure."""
+    from .accuracy import BAND, estimate_check, in_band, plot_estimates
+
+    tables, rows = {}, []
+    for name in ESTIMATED_CAMPAIGNS:
+        if not (results_dir / name / "manifest.json").exists():
+            continue
+        check = estimate_check(results_dir / name)
+        tables[name] = check
+        ok = in_band(check)
+        swept = [c for c in check.columns if "." in c and not c.startswith("cosim_err")]
+        for i, r in check.iterrows():
+            what = ", ".join(f"{c.split('.')[-1]}={r[c]}" for c in swept)
+            verdict = r["note"] or ("within x2" if ok[i] else "outside x2")
+            rows.append([name, what, *(f"{100 * r[c]:.3g}" for c in ("cosim_err_pos_rms", "rms_pos_diff",
+                                                                      "cosim_err_pos_max", "max_pos_diff")),
+                         verdict])
+    if not rows:
+        return []
+    measured = pd.concat(tables.values())
+    ok = in_band(measured)
+    if study is not None and study["ratio_max"].notna().any():
+        tables["step_size_study (every step, algorithm, extrapolation)"] = study
+    png = plot_estimates(tables, results_dir / "reproduction_estimate.png")
+    return [
+        Heading(3, "The error estimate of every run"),
+        Para(f"Each run of {', '.join(f'`{c}`' for c in ESTIMATED_CAMPAIGNS)} estimates its own co-simulation "
+             "error (`master.error_estimate = \"richardson\"`: a second pass at half the step, "
+             "master/richardson.py), here against its difference to the monolithic reference. "
+             f"{int(ok.sum())} of {int(ok.notna().sum())} runs the reference models are within a factor of "
+             f"{BAND:g} in both RMS and max; sign() (phi = 0) is not modelled by the reference."),
+        Table(["campaign", "run", "estimated RMS [cm]", "measured RMS [cm]", "estimated max [cm]",
+               "measured max [cm]", "estimate"], rows, [False, False, True, True, True, True, False]),
+        Image(png.read_bytes(), png.name, "estimated against measured co-simulation error"),
+    ]
 
 
 def headline(items: list[Claim]) -> str:
