@@ -243,6 +243,13 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:  # ended between the listing and the read
+        return ""
+
+
 def test_workers_die_with_their_killed_parent(tmp_path, faulty_fmu):
     path = faulty_experiment(tmp_path, faulty_fmu, design="""
         [design]
@@ -258,7 +265,7 @@ def test_workers_die_with_their_killed_parent(tmp_path, faulty_fmu):
     deadline = time.monotonic() + 60
     kids: list[int] = []
     while time.monotonic() < deadline and len(kids) < 2:  # two workers spinning in their FMU
-        kids = [k for k in _children(proc.pid) if "multiprocessing" in Path(f"/proc/{k}/cmdline").read_text()]
+        kids = [k for k in _children(proc.pid) if "multiprocessing" in _cmdline(k)]
         time.sleep(0.1)
     assert len(kids) >= 2
     os.kill(proc.pid, signal.SIGKILL)
