@@ -190,13 +190,14 @@ class ControllerLaw:
         h_c = p["h_c"]
         half = 0.5 * h_c
         u_now, u_mid, w_mid = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        adapt = p["adaptive"] and not (p["freeze_on_saturation"] and i["saturated"] > 0.5)
         for j in range(2):
             S_mid = S[j]
             if self.started:
                 S_mid = S[j] + (S[j] - self.S_prev[j]) * (half / self.h_prev)
-                if p["adaptive"]:
+                if adapt:
                     self.w_hat[j] += self.h_prev * Lam[j] * 0.5 * (self.S_prev[j] + S[j])
-            w_mid[j] = self.w_hat[j] + (Lam[j] * half * 0.5 * (S[j] + S_mid) if p["adaptive"] else 0.0)
+            w_mid[j] = self.w_hat[j] + (Lam[j] * half * 0.5 * (S[j] + S_mid) if adapt else 0.0)
             u_now[j] = -Kp[j] * S[j] - self.w_hat[j] - (Ks[j] * sw(S[j], p["phi"]) if p["sliding"] else 0.0) + vd[j]
             u_mid[j] = (-Kp[j] * S_mid - w_mid[j] - (Ks[j] * sw(S_mid, p["phi"]) if p["sliding"] else 0.0) + vd[j]
                         + ad[j] * half)

@@ -236,7 +236,7 @@ def test_the_kernel_setting_leaves_run_ids_unchanged(built_fmus):
     import json
     from dataclasses import asdict
 
-    from windquad_cosim.campaign.experiment import _normalised, load_experiment
+    from windquad_cosim.campaign.experiment import _ADDED_SETTINGS, _normalised, load_experiment
 
     for model in MODELS:
         built_fmus[(model, "2.0")]
@@ -245,7 +245,8 @@ def test_the_kernel_setting_leaves_run_ids_unchanged(built_fmus):
         run = load_experiment(REPO_ROOT / "experiments" / "straight_line.toml", {"master.kernel": setting}).runs[0]
         ids[setting] = run.run_id
     spec, sha = run.spec, run.fmu_sha256
-    master_before = {k: v for k, v in asdict(spec.master).items() if k != "kernel"}
+    # the estimate's settings, off here, are not hashed either (tests/test_richardson.py)
+    master_before = {k: v for k, v in asdict(spec.master).items() if k != "kernel" and k not in _ADDED_SETTINGS}
     assert set(master_before) == {"step", "stop_time", "start_time", "algorithm", "extrapolation", "order",
                                   "divergence_limit"}
     content = {

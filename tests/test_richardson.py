@@ -25,7 +25,7 @@ from windquad_cosim.study.monolithic import reference_for_spec
 
 ROOT = project_root()
 LINE = ROOT / "experiments" / "straight_line.toml"
-NEW = ("error_estimate", "error_order", "error_series", "step_parameters", "step_control", "tolerance",
+NEW = ("kernel", "error_estimate", "error_order", "error_series", "step_parameters", "step_control", "tolerance",
        "error_variables")
 
 

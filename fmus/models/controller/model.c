@@ -51,6 +51,8 @@ static void law_sample_mid(Variables *v, LawState *c) {
     const double Kp[2] = {v->K_p_x, v->K_p_y}, Ks[2] = {v->K_s_x, v->K_s_y};
     const double Lambda[2] = {v->Lambda_x, v->Lambda_y};
     const double half = 0.5 * v->h_c;
+    /* anti-wind-up (docs/vehicle.md section 2): no adaptation while the autopilot saturates, if asked */
+    const bool adapt = v->adaptive && !(v->freeze_on_saturation && v->saturated > 0.5);
     double u_now[2], u_mid[2], w_mid[2];
     int i;
 
@@ -58,9 +60,9 @@ static void law_sample_mid(Variables *v, LawState *c) {
         double S_mid = S[i];
         if (c->hd.started) {  /* the last sample was h_prev ago (h_c may have changed since) */
             S_mid = S[i] + (S[i] - c->S_prev[i]) * (half / c->hd.h_prev);
-            if (v->adaptive) c->w_hat[i] += c->hd.h_prev * Lambda[i] * 0.5 * (c->S_prev[i] + S[i]);
+            if (adapt) c->w_hat[i] += c->hd.h_prev * Lambda[i] * 0.5 * (c->S_prev[i] + S[i]);
         }
-        w_mid[i] = c->w_hat[i] + (v->adaptive ? Lambda[i] * half * 0.5 * (S[i] + S_mid) : 0.0);
+        w_mid[i] = c->w_hat[i] + (adapt ? Lambda[i] * half * 0.5 * (S[i] + S_mid) : 0.0);
         u_now[i] = -Kp[i] * S[i] - c->w_hat[i] - (v->sliding ? Ks[i] * sw(S[i], v->phi) : 0.0) + vd[i];
         u_mid[i] = -Kp[i] * S_mid - w_mid[i] - (v->sliding ? Ks[i] * sw(S_mid, v->phi) : 0.0) + vd[i] + ad[i] * half;
         c->S_prev[i] = S[i];

@@ -105,8 +105,9 @@ def ssd_location(path: Path | str) -> tuple[Path, Path]:
     return folder / SSD_NAME, folder
 
 
-MASTER_ATTRIBUTES = {"step", "algorithm", "extrapolation", "divergenceLimit", "recordInterval"}
-MASTER_ELEMENTS = {"Order", "StepMultiple", "Sampled", "Record"}
+MASTER_ATTRIBUTES = {"step", "algorithm", "extrapolation", "divergenceLimit", "recordInterval", "errorEstimate",
+                     "errorOrder", "errorSeries", "stepControl", "tolerance"}
+MASTER_ELEMENTS = {"Order", "StepMultiple", "Sampled", "Record", "StepParameter", "ErrorVariable"}
 
 
 class _Reader:
