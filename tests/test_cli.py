@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from cli_run import windquad
 from windquad_cosim.campaign.metrics import compute_metrics
 from windquad_cosim.paths import project_root
 
@@ -21,11 +20,6 @@ STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 def project_fmus(built_fmus):
     for model in ("plant", "wind", "reference", "controller"):
         built_fmus[(model, "2.0")]
-
-
-def windquad(*args, cwd=REPO_ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "windquad_cosim", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
 
 
 def test_simulate_prints_the_summary_of_the_series_it_writes(tmp_path):

@@ -18,6 +18,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from cli_run import windquad
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.rerun import rerun
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
@@ -33,11 +34,6 @@ STRAIGHT = REPO_ROOT / "experiments" / "straight_line.toml"
 def project_fmus(built_fmus):
     for model in ("plant", "wind", "reference", "controller"):
         built_fmus[(model, "2.0")]
-
-
-def windquad(*args, cwd=REPO_ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "windquad_cosim", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
 
 
 def small(tmp_path: Path, name: str = "c1", values: str = "[1.0, 2.0]") -> Path:

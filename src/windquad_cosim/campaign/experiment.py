@@ -35,7 +35,7 @@ from ..errors import SystemDescriptionError
 from ..master.checks import check_system, float_interval, structural_values, value_problem
 from ..master.provenance import effective_values, setting_values, typed_value
 from ..master.schema import INTEGER, NUMBER, STRING, SYSTEM, VALUE, ListOf, MapOf, Table
-from ..master.system import MasterSettings, SystemSpec, parse_system, read_toml
+from ..master.system import MasterSettings, SystemSpec, merge, parse_system, read_toml
 from .folder import check_name
 from .metrics import MetricSettings
 
@@ -126,18 +126,10 @@ def _apply(data: dict, values: dict[str, Any]) -> dict:
     values leave alone are shared with data, not copied)."""
     out = data
     for key, value in values.items():
-        out = _overlay(out, _nested(key, value))
+        out = merge(out, _nested(key, value), copy_base=False)
     return out
 
 
-def _overlay(base: dict, over: dict) -> dict:
-    out = dict(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _overlay(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 def _check_key(key: str, data: dict, where: str, problems: list[str]) -> None:

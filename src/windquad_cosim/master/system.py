@@ -124,11 +124,13 @@ class SystemSpec:
             spec.parameters[var] = value
 
 
-def merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
+def merge(base: dict, over: dict, copy_base: bool = True) -> dict:
+    """over merged into base, table by table. The result never shares over's values; with
+    copy_base=False it shares base's untouched ones (cheap, for a base that is never changed)."""
+    out = copy.deepcopy(base) if copy_base else dict(base)
     for key, value in over.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = merge(out[key], value)
+            out[key] = merge(out[key], value, copy_base)
         else:
             out[key] = copy.deepcopy(value)
     return out

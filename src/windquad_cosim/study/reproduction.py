@@ -27,6 +27,7 @@ from .figures import (
     wind_figure,
     window,
 )
+from .selection import one_completed
 
 CAMPAIGNS = ("paper_straight_line", "paper_sinusoid", "paper_sign_vs_tanh", "robustness_wind", "robustness_gust")
 V = 12.0           # m/s, the reference speed of docs/model.md section 5
@@ -59,18 +60,7 @@ class Results:
         self.runs = {c: pd.read_parquet(self.dir / c / "runs.parquet") for c in CAMPAIGNS}
 
     def run(self, campaign: str, **where) -> pd.Series:
-        runs = self.runs[campaign]
-        mask = runs.status == "completed"
-        for key, value in where.items():
-            column = key.replace("__", ".")
-            if column not in runs.columns:
-                raise StudyError(f"{self.dir / campaign / 'runs.parquet'}: no column {column}")
-            mask &= runs[column] == value
-        found = runs[mask]
-        if len(found) != 1:
-            raise StudyError(f"{self.dir / campaign / 'runs.parquet'}: {len(found)} completed runs match {where}, "
-                             "expected one")
-        return found.iloc[0]
+        return one_completed(self.runs[campaign], where, self.dir / campaign / "runs.parquet")
 
     def series(self, campaign: str, run: pd.Series) -> pd.DataFrame:
         return pd.read_parquet(self.dir / campaign / "timeseries" / f"{run.run_id}.parquet")

@@ -30,6 +30,7 @@ from ..campaign.metrics import MetricSettings, compute_metrics, sideslip
 from ..errors import StudyError
 from .document import Block, Heading, Image, Para, Table, figure_png
 from .figures import position_error
+from .selection import one_completed
 
 VEHICLE_CAMPAIGNS = ("vehicle_trim", "vehicle_line", "vehicle_sinusoid", "vehicle_sign_vs_tanh", "vehicle_envelope")
 SPEED = 6.0            # m/s: the paper's scenarios on the vehicle (inside the envelope)
@@ -127,18 +128,7 @@ class TwinResults:
         """The one completed run of campaign with the given values (comp__param=value), as Results.run."""
         if campaign == "paper_sign_vs_tanh" and where.get("controller__phi") == 0.2:
             where = {**where, "controller__phi": self.phi}   # claim 9's tanh run: this boundary layer
-        runs = self.runs[campaign]
-        where_file = self.dir / _PAPER_TO_VEHICLE[campaign] / "runs.parquet"
-        mask = runs.status == "completed"
-        for key, value in where.items():
-            column = key.replace("__", ".")
-            if column not in runs.columns:
-                raise StudyError(f"{where_file}: no column {column}")
-            mask &= runs[column] == value
-        found = runs[mask]
-        if len(found) != 1:
-            raise StudyError(f"{where_file}: {len(found)} completed runs match {where}, expected one")
-        return found.iloc[0]
+        return one_completed(self.runs[campaign], where, self.dir / _PAPER_TO_VEHICLE[campaign] / "runs.parquet")
 
     def series(self, campaign: str, run: pd.Series) -> pd.DataFrame:
         df = _series(self.dir, _PAPER_TO_VEHICLE[campaign], run.run_id)

@@ -1,0 +1,14 @@
+"""Running the `windquad` command as a user does: a real process, from the project folder."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from windquad_cosim.paths import project_root
+
+
+def windquad(*args, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "windquad_cosim", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd or project_root())
