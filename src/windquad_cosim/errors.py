@@ -57,6 +57,10 @@ class CampaignError(WindquadError):
     """A campaign that cannot start: bad options, an unsafe name, a results folder in use."""
 
 
+class WorkerStartError(CampaignError):
+    """Worker processes cannot be started: every run would fail the same way, so the campaign stops."""
+
+
 class ProjectNotFoundError(WindquadError):
     """No windquad project folder (FMU sources, experiments) could be located; the message says how to name one."""
 

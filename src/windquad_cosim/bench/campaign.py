@@ -26,6 +26,8 @@ def experiment_text(runs: int) -> str:
     return f"""extends = "{project_root() / SCENARIO}"
 [campaign]
 name = "bench_campaign"
+[master]
+error_estimate = "none"  # the plain run (the estimate's cost is its own section)
 [components.wind.parameters]
 a_x = 1.0
 a_y = 1.0

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import hashlib
 import itertools
 import json
@@ -91,6 +92,11 @@ class Run:
     def effective_values(self) -> dict[str, Any]:
         """Every effective value (master/provenance.py effective_values and setting_values)."""
         return self._shared.effective_values(self)
+
+    @property
+    def check_key(self) -> str:
+        """What a worker may take as checked (_Shared.check_key)."""
+        return self._shared.check_key
 
     def __repr__(self) -> str:
         return f"Run(index={self.index}, run_id={self.run_id!r}, values={self.values!r})"
@@ -525,6 +531,18 @@ class _Shared:
             if problem:
                 out.append(problem)
         return out
+
+    @functools.cached_property
+    def check_key(self) -> str:
+        """A name for this structure with its checked values left out: the runs
+        that share it differ only in values problems() has checked, so a worker
+        that checked one of them in full need not check the others again ("":
+        every run of it was checked in full, and a worker checks it in full)."""
+        if not self.fast:
+            return ""
+        text = "\x00".join([*self._id_parts, *self.checks,
+                             json.dumps(asdict(self._spec.master), sort_keys=True, default=str)])
+        return hashlib.sha256(text.encode()).hexdigest()
 
     def run_id(self, values: dict) -> str:
         if self._id_head is None:

@@ -14,9 +14,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
-import pandas as pd
+import pyarrow as pa
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+# a run's series: read back (pandas) or just recorded (Arrow, without pandas in the workers)
+Series = Union["pd.DataFrame", pa.Table]
 
 
 @dataclass(frozen=True)
@@ -121,11 +128,19 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else math.nan
 
 
-def _col(df: pd.DataFrame, name: str) -> np.ndarray | None:
+def _col(df: Series, name: str) -> np.ndarray | None:
+    """A column as float64 (NaN where null), or None when it was not recorded."""
+    if isinstance(df, pa.Table):
+        if name not in df.column_names:
+            return None
+        column = df.column(name)
+        if column.type != pa.float64():
+            column = column.cast(pa.float64())
+        return column.to_numpy()
     return df[name].to_numpy(dtype=float) if name in df.columns else None
 
 
-def compute_metrics(df: pd.DataFrame, settings: MetricSettings | None = None) -> dict[str, float]:
+def compute_metrics(df: Series, settings: MetricSettings | None = None) -> dict[str, float]:
     """Every metric of METRIC_NAMES that the recorded columns allow; NaN for the others."""
     settings = settings or MetricSettings()
     out = {name: math.nan for name in METRIC_NAMES}
@@ -182,7 +197,7 @@ def _fraction(flag: np.ndarray | None) -> float:
     return float(np.mean(flag > 0.5)) if flag is not None else math.nan
 
 
-def _vehicle_metrics(df: pd.DataFrame, settings: MetricSettings, ss: np.ndarray) -> dict[str, float]:
+def _vehicle_metrics(df: Series, settings: MetricSettings, ss: np.ndarray) -> dict[str, float]:
     """The full vehicle's metrics (docs/vehicle.md), each where its columns were recorded."""
     out: dict[str, float] = {}
     phi, theta = _col(df, "plant.phi"), _col(df, "plant.theta")

@@ -24,21 +24,22 @@ import functools
 import json
 import logging
 import math
+import multiprocessing as mp
 import os
 import platform
+import queue
 import signal
 import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 import pyarrow as pa
 
-from ..errors import CampaignError, ExitReason, ProjectNotFoundError
+from ..errors import CampaignError, ExitReason, ProjectNotFoundError, WorkerStartError
 from ..master.component import unpack
 from ..master.provenance import package_versions
 from ..paths import project_root
@@ -47,7 +48,7 @@ from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import RunTask, stop_all, supervised_batch, supervised_run
+from .worker import START_HINT, RunTask, stop_all, stop_thread_supervisor, supervised_batch, supervised_run
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected",
@@ -132,7 +133,8 @@ class CampaignResult:
 def task_of(run: Run, exp: Experiment, directory: Path) -> RunTask:
     return RunTask(run_id=run.run_id, index=run.index, data=run.data, source=f"{exp.source} run {run.index}",
                    timeseries=str(directory / "timeseries" / f"{run.run_id}.parquet"),
-                   metrics=asdict(exp.metric_settings), overrides=dict(exp.overrides))
+                   metrics=asdict(exp.metric_settings), overrides=dict(exp.overrides),
+                   check_key=run.check_key, fmu_sha256=dict(run.fmu_sha256))
 
 
 def read_journal(directory: Path) -> dict[str, dict]:
@@ -387,20 +389,53 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
 
 
+_DONE = object()  # a runner thread's last word
+
+
 def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[dict]:
-    # never more processes than runs: --workers 1000 on 3 runs starts 3
-    pool = ThreadPoolExecutor(max_workers=max(1, min(options.workers, len(tasks))), thread_name_prefix="windquad-run")
-    pending = {pool.submit(supervised_run, t, options.run_timeout, options.run_memory) for t in tasks}
+    """The runs on local supervised workers, in the order they finish: one thread per
+    worker takes the next task and queues its result (constant work per run, however
+    many runs wait)."""
+    threads = max(1, min(options.workers, len(tasks)))  # never more processes than runs
+    todo, take = iter(tasks), threading.Lock()
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    stopping = threading.Event()
+
+    def runner() -> None:
+        try:
+            while not stopping.is_set():
+                with take:
+                    task = next(todo, None)
+                if task is None:
+                    break
+                results.put(supervised_run(task, options.run_timeout, options.run_memory))
+        except BaseException as exc:  # a bug in the supervision: the campaign stops with it
+            results.put(exc)
+        finally:
+            stop_thread_supervisor()  # also a child started after stop_all() below
+            results.put(_DONE)
+
+    pool = [threading.Thread(target=runner, name=f"windquad-run-{i}", daemon=True) for i in range(threads)]
+    for t in pool:
+        t.start()
     try:
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield fut.result()
+        running = threads
+        while running:
+            try:
+                item = results.get(timeout=0.5)  # a timeout keeps Ctrl-C deliverable to this thread
+            except queue.Empty:
+                continue
+            if item is _DONE:
+                running -= 1
+            elif isinstance(item, BaseException):
+                raise item
+            else:
+                yield item
     finally:
-        for fut in pending:
-            fut.cancel()
+        stopping.set()
         stop_all()  # kills the children, so threads blocked on them return at once
-        pool.shutdown(wait=True, cancel_futures=True)
+        for t in pool:
+            t.join()
 
 
 def _dask_client(options: CampaignOptions):
@@ -497,6 +532,9 @@ def _close_dask(dask_client) -> None:
 def run_campaign(exp: Experiment, options: CampaignOptions,
                  on_result: Callable[[dict], None] | None = None) -> CampaignResult:
     """Run every run of exp that has no journal entry; see the module docstring."""
+    if getattr(mp.current_process(), "_inheriting", False):  # multiprocessing's own test, as spawn makes it
+        raise WorkerStartError("a campaign was started while a worker process was importing the main module. "
+                               + START_HINT)
     options.check()
     directory = campaign_folder(options.out_dir, exp.name)
     remove_orphans()  # scratch folders of windquad processes that were killed
@@ -529,8 +567,8 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
         counts[entry["status"]] = counts.get(entry["status"], 0) + 1
     write_manifest(exp, directory, options, started, None, counts, invocations)
     write_runs_table(exp, directory, journal)
-    by_id = {r.run_id: r for r in exp.runs}
     tasks = [task_of(r, exp, directory) for r in todo]
+    data_of = {t.run_id: t.data for t in tasks}
     results = _dask_results(tasks, options, dask_client[0]) if dask_client else _local_results(tasks, options)
     bar = None
     if options.progress and tasks:  # a bar on a terminal, a line every 10 % in a log
@@ -540,9 +578,8 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     ran = 0
     try:
         for result in results:
-            run = by_id.get(result["run_id"])
             # the journal alone reproduces the run (windquad rerun): its system description and overrides
-            result = {**result, "system": run.data if run is not None else None, "overrides": dict(exp.overrides)}
+            result = {**result, "system": data_of.get(result["run_id"]), "overrides": dict(exp.overrides)}
             write_json_atomic(result, directory / "runs" / f"{result['run_id']}.json", indent=None)
             journal[result["run_id"]] = result
             counts[result["status"]] = counts.get(result["status"], 0) + 1

@@ -15,6 +15,7 @@ parent's pid between runs for the rest. A run's memory can be bounded
 from __future__ import annotations
 
 import ctypes
+import gc
 import json
 import multiprocessing as mp
 import os
@@ -30,7 +31,8 @@ from typing import Any
 
 import pyarrow as pa
 
-from ..errors import ExitReason, FmuError, SystemDescriptionError
+from ..errors import ExitReason, FmuError, SystemDescriptionError, WorkerStartError
+from ..master.checks import CheckReport, check_report
 from ..master.component import InstancePool, unpack
 from ..master.system import parse_system
 from ..scratch import make_scratch
@@ -75,19 +77,62 @@ class RunTask:
     timeseries: str                # the Parquet file its series goes to
     metrics: dict = field(default_factory=dict)  # the experiment's [metrics] settings
     overrides: dict = field(default_factory=dict)  # the command line's --set values (provenance only)
+    check_key: str = ""  # the structure the campaign checked (Run.check_key); "": check this run in full
+    fmu_sha256: dict = field(default_factory=dict)  # component -> the sha256 of the FMU the campaign checked
+
+
+def _encoded(meta: dict[str, str]) -> dict[bytes, bytes]:
+    return {k.encode(): str(v).encode() for k, v in meta.items()}
+
+
+def _run_id_meta() -> dict[bytes, bytes]:
+    from ..master.provenance import RUN_ID_FIELD
+    return _encoded(RUN_ID_FIELD)
+
+
+_RUN_ID_META = _run_id_meta()
 
 
 def campaign_series(table: pa.Table, task: RunTask) -> pa.Table:
     """A run's recording as its timeseries file holds it: a `run_id` column first,
     the recording's units and provenance kept (master/provenance.py), and the run
     id, index and the command line's overrides added to the schema metadata."""
-    from ..master.provenance import PREFIX, RUN_ID_FIELD, with_field_metadata
+    from ..master.provenance import PREFIX
 
     meta = {**{k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()},
             PREFIX + "run_id": task.run_id, PREFIX + "index": str(task.index),
             PREFIX + "overrides": json.dumps(task.overrides, sort_keys=True, default=str)}
-    table = table.add_column(0, "run_id", pa.array([task.run_id] * table.num_rows, pa.string()))
-    return with_field_metadata(table.replace_schema_metadata(meta), {"run_id": RUN_ID_FIELD})
+    run_id = pa.field("run_id", pa.string(), metadata=_RUN_ID_META)
+    table = table.replace_schema_metadata(meta)
+    return table.add_column(0, run_id, pa.repeat(pa.scalar(task.run_id, pa.string()), table.num_rows))
+
+
+_REPORTS: dict[str, CheckReport] = {}  # check_key -> the interface check of its first run in this process
+MAX_REPORTS = 256
+
+
+def checked_report(spec, task: RunTask) -> CheckReport:
+    """The interface check of a task's system: made in full for the first run of a
+    structure, reused for the others (the campaign checked the values they differ
+    in). The FMUs must be the ones the campaign checked and named in the run id."""
+    report = _REPORTS.get(task.check_key) if task.check_key else None
+    if report is not None:
+        return report
+    report = check_report(spec)
+    problems = list(report.problems)
+    for name, expected in task.fmu_sha256.items():
+        fmu = report.fmus.get(name)
+        if fmu is not None and fmu.sha256 != expected:
+            problems.append(f"component '{name}': its FMU {fmu.path} changed after the campaign checked it "
+                            f"(sha256 {expected[:12]}... expected, {fmu.sha256[:12]}... found); "
+                            "run the campaign again to run it with the new FMU")
+    if problems:
+        raise SystemDescriptionError(problems, spec.source)
+    if task.check_key:
+        if len(_REPORTS) >= MAX_REPORTS:
+            _REPORTS.clear()
+        _REPORTS[task.check_key] = report
+    return report
 
 
 def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
@@ -99,7 +144,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     table = None
     try:
         spec = parse_system(task.data, task.source)
-        sim = Simulation(spec, pool=pool)
+        sim = Simulation(spec, pool=pool, report=checked_report(spec, task))
     except SystemDescriptionError as exc:
         out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
         return out
@@ -127,7 +172,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     if table is not None and table.num_rows:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
-            out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+            out.update(run_metrics(spec, table, task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries), **SERIES_OPTIONS)
         out["write_s"] = time.perf_counter() - t2
         out["series"] = True  # the journal entry promises a readable series file
@@ -151,7 +196,7 @@ def _adaptive_run(task: RunTask, spec, checked, pool, out: dict, t0: float) -> d
     if table.num_rows:
         t2 = time.perf_counter()
         if out["status"] in MEASURED:
-            out.update(run_metrics(spec, table.to_pandas(), task.metrics))
+            out.update(run_metrics(spec, table, task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
@@ -205,6 +250,7 @@ def _child_main(conn, scratch: str, parent: int, memory_limit: int | None = None
         conn.send(("too small", started))  # every run would fail to load its FMUs, blaming them
         return
     _limit_memory(memory_limit)  # after the imports: they are the worker's, not the run's
+    gc.freeze()  # the imported modules' objects are never garbage: the collector stops walking them
     conn.send("ready")  # the imports are done: a run's timeout starts with the run
     try:
         while True:
@@ -242,6 +288,13 @@ def _vm_size(pid: int) -> int:
 
 
 STARTUP_TIMEOUT = 120.0  # s
+START_ATTEMPTS = 2
+START_HINT = ("A script that runs a campaign must do so under `if __name__ == \"__main__\":`: the workers are "
+              "spawned Python processes, and each imports the script's main module")
+
+
+def _exit_text(code: int | None) -> str:
+    return f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
 WORKER_HEADROOM = 256 << 20  # address space a run needs beyond the started worker to load its FMUs
 
 
@@ -262,14 +315,24 @@ class Supervisor:
     def _start(self) -> None:
         parent, child = self._ctx.Pipe()
         self._scratch = make_scratch("worker")  # owned by this process, which removes it
+        self._conn = parent
         self._proc = self._ctx.Process(target=_child_main, args=(child, self._scratch, os.getpid(),
                                                                  self.memory_limit), daemon=True)
-        self._proc.start()
-        child.close()
-        self._conn = parent
+        try:
+            self._proc.start()
+        except BaseException:
+            self._proc = None  # never started: nothing to join
+            raise
+        finally:
+            child.close()
         self.started += 1
         # starting Python and importing numpy, pyarrow and fmpy is not the run's time
-        answer = parent.recv() if parent.poll(STARTUP_TIMEOUT) else None
+        try:
+            answer = parent.recv() if parent.poll(STARTUP_TIMEOUT) else None
+        except (EOFError, OSError):
+            self._proc.join(5.0)
+            raise RuntimeError(f"it ended ({_exit_text(self._proc.exitcode)}) before it was ready; its error "
+                               "output above says why") from None
         if isinstance(answer, tuple) and answer[0] == "too small":
             raise MemoryLimitTooSmall(f"the memory limit of {_mib(self.memory_limit)} (--run-memory) is below what "
                                       f"a worker needs: {_mib(answer[1])} once started, plus "
@@ -284,12 +347,17 @@ class Supervisor:
 
     def run(self, task: RunTask, timeout: float | None = None) -> dict:
         if self._proc is None or not self._proc.is_alive():
-            try:
-                self._start()
-            except MemoryLimitTooSmall as exc:
-                return self._dead(ExitReason.OUT_OF_MEMORY, str(exc), task)
-            except (RuntimeError, EOFError, OSError) as exc:
-                return self._dead(ExitReason.CRASHED, f"the worker process could not start: {exc}", task)
+            for attempt in range(START_ATTEMPTS):
+                try:
+                    self._start()
+                    break
+                except MemoryLimitTooSmall as exc:
+                    return self._dead(ExitReason.OUT_OF_MEMORY, str(exc), task)
+                except (RuntimeError, EOFError, OSError) as exc:
+                    self.stop()
+                    if attempt == START_ATTEMPTS - 1:  # not the run's failure: none is recorded
+                        raise WorkerStartError(f"a worker process could not start, {START_ATTEMPTS} times: "
+                                               f"{exc}. {START_HINT}") from None
         t0 = time.monotonic()
         self._conn.send(task)
         poll = 0.02 if self.memory_limit else 0.2  # a leak is watched closely
@@ -311,8 +379,7 @@ class Supervisor:
             if ready or not self._proc.is_alive():
                 self._proc.join(1.0)
                 code = self._proc.exitcode
-                how = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
-                       else f"exit code {code}")
+                how = _exit_text(code)
                 if self.memory_limit and peak >= 0.8 * self.memory_limit:
                     return self._dead(ExitReason.OUT_OF_MEMORY, f"worker process died ({how}) at "
                                       f"{_mib(peak)} of address space, against the memory limit of "
@@ -328,6 +395,7 @@ class Supervisor:
             if self._proc.is_alive():
                 self._proc.kill()
             self._proc.join(2.0)
+        if self._conn is not None:
             self._conn.close()
             shutil.rmtree(self._scratch, ignore_errors=True)
         self._proc = self._conn = None
@@ -349,6 +417,14 @@ def thread_supervisor(memory_limit: int | None = None) -> Supervisor:
         with _all_lock:
             _all.append(sup)
     return sup
+
+
+def stop_thread_supervisor() -> None:
+    """Stop the calling thread's Supervisor, if it has one (a thread that ends does this)."""
+    sup = getattr(_local, "supervisor", None)
+    if sup is not None:
+        sup.stop()
+        _local.supervisor = None
 
 
 def stop_all() -> None:

@@ -613,8 +613,7 @@ class Component:
     def reset(self) -> None:
         """Back to the instantiated state with start values: reuse without reloading."""
         self._call(f"fmi{self.version[0]}Reset", self.slave.reset)
-        self.structural.clear()
-        self._access.clear()
+        self.structural.clear()  # (the ports in _access stay: _port_of re-sizes one whose count changed)
         self.resets += 1
         self.messages.clear()
         self.initialized = self.failed = False

@@ -30,7 +30,7 @@ import pyarrow as pa
 from ..errors import ExitReason, FmuError, SystemDescriptionError
 from . import crash
 from .algorithm import Algorithm, PlanItem, Slot, algorithm_for
-from .checks import check_report, checked, grid_steps, set_rule_problem, split_element, type_problem
+from .checks import CheckReport, check_report, checked, grid_steps, set_rule_problem, split_element, type_problem
 from .component import DISCARD, Component, InstancePool, UnpackedFmu, is_array
 from .exchange import Link, PortMap, merged, snapshot, wrap_get, wrap_set
 from .fmitypes import FLOAT64_NAMES
@@ -86,9 +86,10 @@ class Simulation:
 
     def __init__(self, spec: SystemSpec, observers: list[Observer] | None = None,
                  manipulators: list[Manipulator] | None = None, record: bool = True,
-                 pool: InstancePool | None = None):
+                 pool: InstancePool | None = None, report: CheckReport | None = None):
         self.spec = spec
-        report = check_report(spec)
+        # a campaign worker passes the check it made of this structure's first run (campaign/worker.py)
+        report = report if report is not None else check_report(spec)
         if report.problems:
             raise SystemDescriptionError(report.problems, spec.source)
         self.fmus: dict[str, UnpackedFmu] = report.fmus

@@ -26,6 +26,7 @@ Keys of the schema metadata (bytes in pyarrow, UTF-8 JSON values):
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from dataclasses import asdict
@@ -138,6 +139,11 @@ def fmu_identity(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, dict[st
 
 def package_versions() -> dict[str, str]:
     """The versions of what produced a result: this package, Python and the libraries."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)  # asked for by every run's series; the process's versions do not change
+def _package_versions() -> dict[str, str]:
     import fmpy
     import numpy
 
@@ -212,8 +218,22 @@ RUN_ID_FIELD = {UNIT: NO_UNIT, DESCRIPTION: "the run's id: a content hash of wha
                 UNIT_NOTE: "an identifier", "kind": "bookkeeping"}
 
 
+_FIELDS: dict[tuple, dict[str, dict[str, str]]] = {}  # the runs of a campaign record the same columns
+
+
 def series_fields(spec: SystemSpec, fmus: Mapping[str, Any], names: list[str]) -> dict[str, dict[str, str]]:
-    """The field metadata of a recording's columns: time, step and every recorded comp.var."""
+    """The field metadata of a recording's columns: time, step and every recorded comp.var
+    (made once per set of FMUs and columns: read only)."""
+    key = (tuple(names), tuple((c, f.sha256, f.directory) for c, f in fmus.items()))
+    out = _FIELDS.get(key)
+    if out is None:
+        if len(_FIELDS) > 256:
+            _FIELDS.clear()
+        out = _FIELDS[key] = _series_fields(fmus, names)
+    return out
+
+
+def _series_fields(fmus: Mapping[str, Any], names: list[str]) -> dict[str, dict[str, str]]:
     out = {"time": TIME_FIELD, "step": STEP_FIELD, "run_id": RUN_ID_FIELD}
     for name in names:
         comp, _, var = name.partition(".")

@@ -1,0 +1,153 @@
+"""What a campaign worker does per run to be fast, and that none of it changes a
+result (issue #14): metrics straight from the Arrow recording, the interface check
+made once per structure (with the FMUs it checked held to their sha256), instances
+reused across runs of different array sizes, and worker processes that cannot
+start stopping the campaign with the reason instead of failing every run."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from anytype_fmu import build_anytype
+from conftest import write_system
+from windquad_cosim.campaign import worker
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.metrics import METRIC_NAMES, compute_metrics
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign, task_of
+from windquad_cosim.errors import SystemDescriptionError
+from windquad_cosim.master.component import InstancePool
+from windquad_cosim.master.execution import Simulation
+from windquad_cosim.master.system import load_system, parse_system
+from windquad_cosim.paths import fmu_build_dir, project_root
+
+ROOT = project_root()
+LINE = ROOT / "experiments" / "straight_line.toml"
+
+
+def _experiment(tmp_path: Path, extra: str = "", name: str = "w") -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'extends = "{LINE}"\n[campaign]\nname = "{name}"\n[master]\nstop_time = 2.0\n'
+                    '[design]\nmethod = "grid"\n[design.values]\n"wind.w0_x" = [0.0, 1.0, 2.0]\n' + extra)
+    return path
+
+
+def _same(a: dict, b: dict) -> bool:
+    return all((math.isnan(a[k]) and math.isnan(b[k])) or a[k] == b[k] for k in METRIC_NAMES)
+
+
+def test_metrics_from_arrow_equal_metrics_from_pandas(tmp_path):
+    spec = parse_system(load_experiment(_experiment(tmp_path)).runs[1].data, "test")
+    with Simulation(spec) as sim:
+        sim.run()
+        table = sim.table()
+    assert _same(compute_metrics(table), compute_metrics(table.to_pandas()))
+    # a Boolean, an integer and a column with nulls come out as pandas makes them (NaN for null)
+    extra = table.append_column("autopilot.tilt_limited", pa.array([i % 3 == 0 for i in range(table.num_rows)]))
+    extra = extra.append_column("autopilot.rotor_limited", pa.array([i % 2 for i in range(table.num_rows)]))
+    nulls = [None if i % 5 == 0 else 1.0 for i in range(table.num_rows)]
+    extra = extra.append_column("plant.z", pa.array(nulls, pa.float64()))
+    a, b = compute_metrics(extra), compute_metrics(extra.to_pandas())
+    assert _same(a, b) and not math.isnan(a["tilt_limited_fraction"]) and math.isnan(a["max_altitude_deviation"])
+
+
+def test_the_interface_check_is_made_once_per_structure(tmp_path):
+    exp = load_experiment(_experiment(tmp_path))
+    tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
+    assert len({t.check_key for t in tasks}) == 1 and tasks[0].check_key
+    worker._REPORTS.clear()
+    first = worker.checked_report(parse_system(tasks[0].data, "t"), tasks[0])
+    assert worker.checked_report(parse_system(tasks[2].data, "t"), tasks[2]) is first
+    # another structure (another stop time) is checked on its own
+    changed = _experiment(tmp_path, name="changed")
+    changed.write_text(changed.read_text().replace("stop_time = 2.0", "stop_time = 3.0"))
+    third = task_of(load_experiment(changed).runs[0], load_experiment(changed), tmp_path)
+    assert third.check_key != tasks[0].check_key
+    assert worker.checked_report(parse_system(third.data, "t"), third) is not first
+
+
+def test_a_structural_design_key_checks_every_run_in_full(tmp_path):
+    exp = load_experiment(_experiment(tmp_path, '"controller.fmu" = ["@fmus/controller", "@fmus/controller_pid"]\n'))
+    keys = {task_of(r, exp, tmp_path).check_key for r in exp.runs}
+    assert len(keys) == 2 and "" not in keys  # one structure per FMU, each checked by its first run
+
+
+def test_an_fmu_changed_after_the_campaign_checked_it_fails_its_runs(tmp_path):
+    fmus = tmp_path / "fmus"
+    shutil.copytree(fmu_build_dir() / "fmi2", fmus)
+    path = _experiment(tmp_path, f'[components.controller]\nfmu = "{fmus / "controller.fmu"}"\n')
+    exp = load_experiment(path)
+    time.sleep(0.01)
+    shutil.copy(fmus / "controller_pid.fmu", fmus / "controller.fmu")  # rebuilt under the campaign's feet
+    result = run_campaign(exp, CampaignOptions(out_dir=tmp_path / "out", workers=1, progress=False))
+    runs = pq.read_table(result.directory / "runs.parquet").to_pandas()
+    assert (runs.status == "invalid").all()
+    assert runs.message.str.contains("component 'controller': its FMU .*controller.fmu changed after the "
+                                     "campaign checked it", regex=True).all()
+    assert not list((result.directory / "timeseries").glob("*.parquet"))
+
+
+def test_reused_instances_resize_their_array_ports(tmp_path):
+    fmu = str(build_anytype("3.0", ROOT / "build" / "test-fmus").resolve())
+    pool = InstancePool()
+    rows = []
+    for n in (2, 4, 3):
+        spec = load_system(write_system(tmp_path / f"s{n}.toml", {"m": {"fmu": fmu, "parameters": {
+            "n": n, "u": [float(i + 1) for i in range(n)]}}}, (), master={"step": 0.25, "stop_time": 0.5},
+            record={"variables": ["m.y"], "interval": 0.25}))
+        sim = Simulation(spec, pool=pool)
+        sim.initialize()
+        sim.advance()
+        rows.append(sim.table())
+        sim.close()
+    pool.close()
+    assert [t.num_columns - 2 for t in rows] == [2, 4, 3]
+    assert [t[f"m.y[{n - 1}]"].to_pylist()[-1] for t, n in zip(rows, (2, 4, 3))] == [20.0, 40.0, 30.0]
+
+
+def test_workers_that_cannot_start_stop_the_campaign_with_the_reason(tmp_path):
+    path = _experiment(tmp_path)
+    head = textwrap.dedent(f"""
+        from pathlib import Path
+        from windquad_cosim.campaign.experiment import load_experiment
+        from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+        def main():
+            run_campaign(load_experiment(Path({str(path)!r})),
+                         CampaignOptions(out_dir=Path({str(tmp_path / 'out')!r}), workers=2, progress=False))
+    """)
+    script = tmp_path / "unguarded.py"  # runs its campaign at import: every spawned worker would run it too
+    script.write_text(head + "main()\n")
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0 and time.monotonic() - t0 < 60
+    assert "WorkerStartError: a worker process could not start, 2 times" in proc.stderr
+    assert 'if __name__ == "__main__":' in proc.stderr
+    journal = list((tmp_path / "out" / "w" / "runs").glob("*.json"))
+    assert not journal  # no run is blamed for it: they run when the script is fixed
+    guarded = tmp_path / "guarded.py"
+    guarded.write_text(head + "if __name__ == '__main__':\n    main()\n")
+    proc = subprocess.run([sys.executable, str(guarded)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    entries = [json.loads(p.read_text()) for p in (tmp_path / "out" / "w" / "runs").glob("*.json")]
+    assert len(entries) == 3 and {e["status"] for e in entries} == {"completed"}
+
+
+def test_a_task_without_a_check_key_is_checked_in_full(tmp_path):
+    exp = load_experiment(_experiment(tmp_path))
+    task = task_of(exp.runs[0], exp, tmp_path)
+    bad = dict(task.data)
+    bad["components"] = {**bad["components"], "controller": {**bad["components"]["controller"],
+                                                              "parameters": {"no_such": 1.0}}}
+    with pytest.raises(SystemDescriptionError, match="no_such"):
+        worker.checked_report(parse_system(bad, "t"), dataclasses.replace(task, check_key="", data=bad))
