@@ -57,4 +57,6 @@ def test_campaign_bench_reuses_instances(built_fmus):
     assert row["runs"] == 4 and row["runs_per_s"] > 0
     # one worker: the first run loads the FMUs, the three others reset them
     assert row["loads"] == 1 and row["reset_setup_s"] < row["load_setup_s"]
+    # the worker's CPU time is counted (it ended), and a run costs it more than the main process
+    assert row["worker_cpu_s"] > row["main_cpu_s"] > 0 and row["worker_start_s"] > 0
     assert "| 1 |" in bench_campaign.section([row], "test")

@@ -341,6 +341,11 @@ class Supervisor:
         if answer != "ready":
             raise RuntimeError(f"a worker process did not start within {STARTUP_TIMEOUT} s")
 
+    def start(self) -> None:
+        """Start the child now (run() starts it when needed)."""
+        if self._proc is None or not self._proc.is_alive():
+            self._start()
+
     def _dead(self, status: ExitReason, message: str, task: RunTask) -> dict:
         self.stop()
         return {"run_id": task.run_id, "status": status.value, "message": message}
