@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 
 import pyarrow as pa
 import pytest
@@ -138,3 +139,19 @@ def test_an_fmu_asking_to_terminate_ends_the_run(tmp_path, fmi_version):
         assert sim.exit_reason is ExitReason.TERMINATED and "at t=0.75 s" in sim.exit_message
         assert ("fmi3DoStep terminateSimulation" if fmi_version == "3.0" else "fmi2Terminated") in sim.exit_message
         assert sim.time == 0.75
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+@pytest.mark.parametrize("kernel", ["python", "native"])
+def test_infinity_under_linear_extrapolation_diverges_without_a_warning(make_system, fmi_version, kernel,
+                                                                        algorithm):
+    """inf - inf in the extrapolation is NaN, which the divergence check reports: numpy's
+    RuntimeWarning about it would only be noise beside the run's own diverged status."""
+    comps = {"clock": {"model": "clock", "parameters": {"a": 1e308, "b": 1e308}}, "integ": {"model": "integrator"}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with open_sim(make_system, comps, ["clock.y -> integ.u"], fmi_version, step=1.0,
+                      stop_time=4.0, divergence_limit=math.inf, algorithm=algorithm, extrapolation="linear",
+                      kernel=kernel) as sim:
+            sim.run()
+            assert sim.exit_reason is ExitReason.DIVERGED and sim.loop == kernel

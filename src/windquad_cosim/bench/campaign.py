@@ -122,7 +122,8 @@ def section(rows: list[dict], command: str) -> str:
                      f"{r['wall_time_s'] * ms:.1f} | {r['step_s'] * ms:.1f} | {r['load_setup_s'] * ms:.1f} "
                      f"({r['loads']} runs) | {r['reset_setup_s'] * ms:.2f} | {r['init_s'] * ms:.2f} | "
                      f"{r['write_s'] * ms:.1f} |")
-    lines += ["", f"Starting a worker process (spawn, imports, until it is ready) takes {rows[0]['worker_start_s']:.2f} s "
+    start = rows[0]["worker_start_s"]
+    lines += ["", f"Starting a worker process (spawn, imports, until it is ready) takes {start:.2f} s "
               "(median of three), once per worker and campaign. Medians over the runs, from the timing columns of "
               "runs.parquet (`setup_s`, `init_s`, `step_s`, `write_s`, `wall_time_s`, and `reused`, which tells a "
               "reset from a load); CPU times from getrusage of the main process and of its ended worker processes, "

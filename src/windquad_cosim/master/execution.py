@@ -504,7 +504,9 @@ class Simulation:
             self.exit_reason = None  # an earlier run(stop_time) ended sooner: go on from there
         self.total_steps = max(target, self.step_index)
         native = self._native_loop()
-        with np.errstate(over="ignore"):  # a diverging run overflows the check's dot product
+        # a diverging run overflows the check's dot product, and inf - inf in linear extrapolation
+        # is NaN: the divergence check reports both, numpy need not warn
+        with np.errstate(over="ignore", invalid="ignore"):
             if native is not None:
                 self._run_native(native, progress)
             while self.exit_reason is None and self.step_index < self.total_steps:
