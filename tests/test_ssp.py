@@ -127,6 +127,19 @@ def test_check_interface_of_an_ssp_lists_role_mismatches(tmp_path):
     assert "'v_q' is an input; the controller contract needs an output" in result.output
 
 
+def test_export_is_byte_reproducible(line, tmp_path):
+    """The same system gives the same archive, whenever it is written: no entry carries a clock
+    time or a file's time (each entry's time is the fixed 1980-01-01)."""
+    import time
+
+    time.sleep(2.1)  # a zip's clock has two-second steps
+    again = tmp_path / "again.ssp"
+    assert invoke("export-ssp", STRAIGHT, "-o", again).exit_code == 0
+    assert again.read_bytes() == line.read_bytes()
+    with zipfile.ZipFile(again) as z:
+        assert {i.date_time for i in z.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+
+
 def test_export_refuses_a_connection_to_a_variable_the_fmu_lacks(tmp_path):
     from windquad_cosim.master.ssp_write import write_ssp
     spec = load_system(STRAIGHT)

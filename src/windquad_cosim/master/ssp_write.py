@@ -191,6 +191,18 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
     return root, members
 
 
+ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)  # the earliest time a zip holds: no clock time in the archive
+
+
+def _entry(name: str, compression: int) -> zipfile.ZipInfo:
+    """A zip entry with fixed time and mode: the same system gives the same bytes."""
+    info = zipfile.ZipInfo(name, date_time=ZIP_EPOCH)
+    info.compress_type = compression
+    info.create_system = 3  # unix, so the mode below is read as such
+    info.external_attr = 0o100644 << 16  # a regular file, rw-r--r--
+    return info
+
+
 def write_ssp(spec: SystemSpec, out: Path | str) -> Path:
     """Write the system as an SSP archive at `out`; refuses an SSD that fails the SSP schema."""
     out = Path(out)
@@ -203,10 +215,10 @@ def write_ssp(spec: SystemSpec, out: Path | str) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     try:
-        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(SSD_NAME, text)
-            for member, path in sorted(members.items()):
-                z.write(path, member, compress_type=zipfile.ZIP_STORED)  # an FMU is compressed already
+        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w") as z:
+            z.writestr(_entry(SSD_NAME, zipfile.ZIP_DEFLATED), text)
+            for member, path in sorted(members.items()):  # an FMU is compressed already
+                z.writestr(_entry(member, zipfile.ZIP_STORED), Path(path).read_bytes())
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
