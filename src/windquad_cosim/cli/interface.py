@@ -24,13 +24,14 @@ def check_interface_cmd(ctx: click.Context, fmu: Path, role: str) -> None:
     FMU is an FMI 2.0 or 3.0 co-simulation FMU; it is compared with the variables,
     causalities and units the standard wiring (experiments/systems/windquad.toml)
     needs of the --role component. FMU may also be an SSP (an .ssp archive or an
-    unpacked .ssd): then the whole system goes through the interface check (its
-    FMUs, connections, parameter values and master settings), and each component
-    named after a role is compared with that role. Exits 1 if there is any
-    incompatibility."""
+    unpacked .ssd) or a system or experiment TOML file: then the whole system goes
+    through the interface check (its FMUs, connections, parameter values and master
+    settings; an optional connection "a.y -> b.u?" whose end is absent is dropped,
+    and a note says so), and each component named after a role is compared with
+    that role. Exits 1 if there is any incompatibility."""
     from ..master.interfaces import interface_findings
 
-    if fmu.suffix.lower() in (".ssp", ".ssd"):
+    if fmu.suffix.lower() in (".ssp", ".ssd", ".toml"):
         explicit = ctx.get_parameter_source("role") is not click.core.ParameterSource.DEFAULT
         _check_ssp(fmu, role if explicit else None)
         return
@@ -45,12 +46,15 @@ def check_interface_cmd(ctx: click.Context, fmu: Path, role: str) -> None:
 
 
 def _check_ssp(path: Path, role: str | None) -> None:
-    from ..master.checks import check_system
+    from ..master.checks import check_report
     from ..master.interfaces import check_interface
     from ..master.system import load_system
 
     spec = load_system(path)  # a malformed SSP raises here, with every problem
-    problems, _ = check_system(spec)
+    report = check_report(spec)
+    problems = report.problems
+    for n in report.notes:  # an optional connection dropped (master/optional.py)
+        click.echo(f"note: {n}")
     roles = [role] if role else [r for r in ROLE_CHOICES if r in spec.components]
     if role and role not in spec.components:
         problems.append(f"the system has no component '{role}' (components: {', '.join(spec.components)})")

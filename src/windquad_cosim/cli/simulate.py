@@ -170,6 +170,8 @@ def _run_pooled(spec, pool, Simulation):
     with Simulation(spec, pool=pool) as sim:
         for w in sim.warnings:
             click.echo(f"warning: {w}", err=True)
+        for n in sim.notes:  # an optional connection dropped: said, never silent
+            click.echo(f"note: {n}", err=True)
         bar = None
         if (sim.total_steps or 0) >= 200_000:  # a bar on a terminal, a line every 10 % in a log
             from ..campaign.progress import Progress

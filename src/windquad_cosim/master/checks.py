@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from ..errors import SystemDescriptionError
 from . import fmitypes
 from .component import UnpackedFmu, element_count, is_array, refusal_of, unpack
+from .optional import without_dropped
 from .ordering import algebraic_loops
 from .system import ALGORITHMS, EXTRAPOLATIONS, KERNELS, SystemSpec
 from .words import with_article
@@ -179,11 +180,14 @@ def float_interval(var, version: str | None = None) -> tuple[float, float] | Non
 
 @dataclass
 class CheckReport:
-    """The interface check's findings: problems stop the run, warnings do not."""
+    """The interface check's findings: problems stop the run, warnings do not; notes say what
+    the check decided for the run (an optional connection dropped, master/optional.py)."""
 
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     fmus: dict[str, UnpackedFmu] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    spec: SystemSpec | None = None  # the spec a run uses: without the dropped optional connections
 
 
 def check_report(spec: SystemSpec) -> CheckReport:
@@ -191,6 +195,8 @@ def check_report(spec: SystemSpec) -> CheckReport:
     report = CheckReport()
     problems = report.problems
     fmus = report.fmus = _unpacked(spec, problems)
+    spec = report.spec = without_dropped(spec, fmus)
+    report.notes = list(spec.dropped)
     driven = _check_connections(spec, fmus, problems, report.warnings)
     _check_values(spec, fmus, driven, problems)
     _check_record(spec, fmus, problems)

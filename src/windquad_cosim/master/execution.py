@@ -87,12 +87,14 @@ class Simulation:
     def __init__(self, spec: SystemSpec, observers: list[Observer] | None = None,
                  manipulators: list[Manipulator] | None = None, record: bool = True,
                  pool: InstancePool | None = None):
-        self.spec = spec
         report = check_report(spec)
         if report.problems:
             raise SystemDescriptionError(report.problems, spec.source)
+        # the run's spec: its optional connections with an absent end left out (master/optional.py)
+        self.spec = spec = report.spec or spec
         self.fmus: dict[str, UnpackedFmu] = report.fmus
         self.warnings: list[str] = report.warnings  # unit-less connections, algebraic loops
+        self.notes: list[str] = report.notes  # the optional connections dropped
         self.pool = pool  # reuse instances across runs (reset) instead of loading each time
         self.timings: dict[str, float] = {}  # setup_s (load or reset, values), init_s
         # capped at the largest double: NaN and inf diverge even with divergence_limit = inf

@@ -50,8 +50,8 @@ def contract(role: str, wiring: Path | None = None) -> list[Requirement]:
     names: dict[str, bool] = {}
     for c in spec.connections:
         for end in (c.source, c.target):
-            if end.component == role:
-                names[end.variable] = True
+            if end.component == role:  # "?": the wiring connects it when the FMU has it
+                names[end.variable] = names.get(end.variable, False) or not end.optional
     for e in spec.record:
         if e.component == role:
             names[e.variable] = names.get(e.variable, False) or not e.optional

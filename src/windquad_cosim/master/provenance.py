@@ -22,6 +22,8 @@ Keys of the schema metadata (bytes in pyarrow, UTF-8 JSON values):
     windquad.fmus       component -> {"path", "sha256", "fmi_version", "model"}
     windquad.master     the master settings (MasterSettings as a table)
     windquad.versions   package_versions()
+    windquad.dropped    the optional connections the run left out, each with why (only when
+                        there are any: master/optional.py)
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from typing import Any, Mapping
 
 import pyarrow as pa
 
+from .optional import dropped_connections
 from .system import SystemSpec
 
 UNIT, DESCRIPTION, UNIT_NOTE = "unit", "description", "unit_note"
@@ -155,7 +158,7 @@ def package_versions() -> dict[str, str]:
 
 def provenance(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, str]:
     """The schema metadata of a recorded table (see the module docstring)."""
-    return {
+    out = {
         PREFIX + "system": _json(spec.raw),
         PREFIX + "values": _json(effective_values(spec, fmus)),
         PREFIX + "settings": _json(setting_values(spec)),
@@ -163,6 +166,10 @@ def provenance(spec: SystemSpec, fmus: Mapping[str, Any]) -> dict[str, str]:
         PREFIX + "master": _json(asdict(spec.master)),
         PREFIX + "versions": _json(package_versions()),
     }
+    dropped = spec.dropped or [why for _, why in dropped_connections(spec, fmus)]
+    if dropped:  # only then: the metadata of a run without optional connections is as before
+        out[PREFIX + "dropped"] = _json(dropped)
+    return out
 
 
 def read_provenance(schema: pa.Schema) -> dict[str, Any]:

@@ -107,7 +107,8 @@ def ssd_location(path: Path | str) -> tuple[Path, Path]:
 
 MASTER_ATTRIBUTES = {"step", "algorithm", "extrapolation", "divergenceLimit", "recordInterval", "errorEstimate",
                      "errorOrder", "errorSeries", "stepControl", "tolerance"}
-MASTER_ELEMENTS = {"Order", "StepMultiple", "Sampled", "Record", "StepParameter", "ErrorVariable"}
+MASTER_ELEMENTS = {"Order", "StepMultiple", "Sampled", "Record", "StepParameter", "ErrorVariable",
+                   "OptionalConnection"}
 
 
 class _Reader:
@@ -174,7 +175,9 @@ class _Reader:
         if system.find("ssd:SignalDictionaries", NS) is not None:
             self.unsupported("ssd:SignalDictionaries (signal dictionaries)", f"system '{sname}'")
         self.sampled: dict[str, bool] = {}
+        self.optional: list[str] = []
         master, record, multiples = self._experiment(root, system)
+        connections = self._optional(connections, connectors)
         for name, sampled in self.sampled.items():
             if name in components:
                 components[name]["sampled"] = sampled
@@ -295,6 +298,33 @@ class _Reader:
                     ok = False
             if ok:
                 out.append(text)
+        return out
+
+    def _optional(self, connections: list[str], connectors: dict) -> list[str]:
+        """The SSD's connections with our annotation's optional ones: "?" put back on those the SSD
+        has, the others (an optional end the FMUs lack, master/optional.py) added; a connection
+        the FMUs could make but the SSD leaves out would run differently elsewhere: refused."""
+        out = list(connections)
+        for text in self.optional:
+            where = f"{MASTER_ANNOTATION} annotation: OptionalConnection '{text}'"
+            ends = [e.strip() for e in text.split("->")]
+            if len(ends) != 2 or not all("." in e for e in ends) or not any(e.endswith("?") for e in ends):
+                self.problems.append(f"{where}: expected 'comp.output -> comp.input' with a '?' on an end")
+                continue
+            plain = " -> ".join(e.rstrip("?") for e in ends)
+            if plain in out:
+                out[out.index(plain)] = text
+                continue
+            unknown = [e.partition(".")[0] for e in ends if e.partition(".")[0] not in connectors]
+            if unknown:
+                self.problems.append(f"{where}: no component '{unknown[0]}'" + _close(unknown[0], connectors))
+                continue
+            absent = [e for e in ends if e.rstrip("?").partition(".")[2] not in connectors[e.partition(".")[0]]]
+            if not absent or not all(e.endswith("?") for e in absent):
+                self.problems.append(f"{where}: not among the SSD's connections, yet its FMUs have "
+                                     "both ends (or an absent end has no '?')")
+                continue
+            out.append(text)
         return out
 
     # -- parameters ---------------------------------------------------------------------------
@@ -474,6 +504,7 @@ class _Reader:
                 if e.get("value") not in ("true", "false"):
                     self.problems.append(f"{where}: Sampled of '{e.get('element')}' must be true or false")
                 self.sampled[e.get("element")] = e.get("value") == "true"
+            self.optional += [e.get("name") or "" for e in m.findall("wq:OptionalConnection", NS)]
             names = [e.get("name") for e in m.findall("wq:Record", NS)]
             if names or m.get("recordInterval"):
                 record = {"variables": names}

@@ -13,7 +13,13 @@ type="com.windquad.master" on the default experiment:
       <wq:Order><wq:Element name="wind"/>...</wq:Order>        (a fixed Gauss-Seidel order, if any)
       <wq:StepMultiple element="controller" value="2"/>        (components stepping slower)
       <wq:Record name="plant.x"/><wq:Record name="controller.w_hat_x?"/>...
+      <wq:OptionalConnection name="autopilot.saturated -> controller.saturated?"/>
     </wq:Master>
+
+An optional connection (master/optional.py) whose ends the packed FMUs have is also an
+ssd:Connection; one whose optional end is absent is in the annotation only (SSP has no
+connection to a connector that does not exist), so reading the archive back gives the same
+connections, "?" included, and other SSP tools run the system this master runs.
 
 The base step and the step multiples are also written in the Open Simulation
 Platform's annotation (osp:FixedStepAlgorithm baseStepSize, osp:StepSizeHint),
@@ -33,6 +39,7 @@ from lxml import etree
 
 from ..errors import SystemDescriptionError
 from .component import unpack
+from .optional import dropped_connections
 from .ssp_xml import (
     FMU_TYPE,
     MASTER_ANNOTATION,
@@ -138,14 +145,18 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
             _el(ann, OSP, "StepSizeHint", value=_number(spec.master.step * comp.step_multiple))
     written = {(n, c.get("name")) for n, e in zip(spec.components, elements)
                for c in e.iterfind(f"{{{SSD}}}Connectors/{{{SSD}}}Connector")}
+    # an optional connection with an absent end is no SSP connection (no connector to name): it
+    # is kept in our annotation only (below), so that it round-trips and connects a swapped FMU
+    absent = {id(c) for c, _ in dropped_connections(spec, fmus)}
+    wired = [c for c in spec.connections if id(c) not in absent]
     missing = [f"connection {c}: {end}: {fmus[end.component].path.name} has no connector '{end.variable}'"
-               for c in spec.connections for end in (c.source, c.target)
+               for c in wired for end in (c.source, c.target)
                if end.component in fmus and (end.component, end.variable) not in written]
     if missing:
         raise SystemDescriptionError(missing, spec.source)
-    if spec.connections:
+    if wired:
         connections = _el(system, SSD, "Connections")
-        for c in spec.connections:
+        for c in wired:
             _el(connections, SSD, "Connection", startElement=c.source.component, startConnector=c.source.variable,
                 endElement=c.target.component, endConnector=c.target.variable)
     defined = [(u, base_unit(u)) for u in sorted(units)]
@@ -187,6 +198,9 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
             _el(ours, WQ, "Sampled", element=name, value="true" if comp.sampled else "false")
     for e in spec.record:
         _el(ours, WQ, "Record", name=f"{e}{'?' if e.optional else ''}")
+    for c in spec.connections:  # "?" marks what a standard SSP connection cannot say
+        if c.optional:
+            _el(ours, WQ, "OptionalConnection", name=str(c))
     members = {resources[n]: fmus[n].path for n in spec.components}
     return root, members
 

@@ -36,7 +36,9 @@ _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.([^\s]+)\s*->\s*([A-Za-z_]\w*)\.(
 class Endpoint:
     component: str
     variable: str
-    optional: bool = False  # recorded only if the FMU has it ("comp.var?" in record.variables)
+    # "comp.var?": only if the component's FMU has the variable (a recorded column is NaN
+    # without it; a connection with an absent optional end is dropped, master/optional.py)
+    optional: bool = False
 
     def __str__(self) -> str:
         return f"{self.component}.{self.variable}"
@@ -55,8 +57,13 @@ class Connection:
     source: Endpoint
     target: Endpoint
 
-    def __str__(self) -> str:
-        return f"{self.source} -> {self.target}"
+    def __str__(self) -> str:  # as written, "?" kept: it is part of what the connection means
+        mark = lambda e: "?" if e.optional else ""
+        return f"{self.source}{mark(self.source)} -> {self.target}{mark(self.target)}"
+
+    @property
+    def optional(self) -> bool:
+        return self.source.optional or self.target.optional
 
 
 @dataclass
@@ -103,6 +110,9 @@ class SystemSpec:
     output_interval: float
     source: str = "<memory>"
     raw: dict = field(default_factory=dict)
+    # the optional connections left out because an end's FMU lacks the variable, each with
+    # why (set by master/optional.py on the spec a run uses; recorded in its provenance)
+    dropped: list[str] = field(default_factory=list)
 
     def set_value(self, endpoint: str, value: Any) -> None:
         """Override comp.param (or comp.fmu / comp.step_multiple, or master.X)."""
@@ -251,7 +261,8 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
         if not m:
             problems.append(f"connection '{text}' is not of the form 'comp.output -> comp.input'")
             continue
-        connections.append(Connection(Endpoint(m[1], m[2]), Endpoint(m[3], m[4])))
+        connections.append(Connection(Endpoint.parse(f"{m[1]}.{m[2]}", "connection"),
+                                      Endpoint.parse(f"{m[3]}.{m[4]}", "connection")))
     raw_master = dict(data.get("master", {}))
     master = MasterSettings()
     for key, value in raw_master.items():
