@@ -7,8 +7,11 @@ WQ     := $(VENV)/bin/windquad
 # the paper reproduction (experiments/*.toml), in the order their report reads them
 CAMPAIGNS := paper_straight_line paper_sinusoid paper_sign_vs_tanh robustness_wind robustness_gust
 # the full-vehicle study (study/vehicle.py, docs/vehicle.md section 6): its section of the same report;
-# run without their own report.html (`windquad report results/<name>` writes one), for time
-VEHICLE_CAMPAIGNS := vehicle_trim vehicle_line vehicle_sinusoid vehicle_sign_vs_tanh vehicle_envelope
+# run without their own report.html (`windquad report results/<name>` writes one), for time;
+# vehicle_controller_comparison (study/vehicle_controllers.py) flies every controller FMU, and
+# controller_comparison (the kinematic one, V = 12 m/s) gives that section its kinematic column
+VEHICLE_CAMPAIGNS := vehicle_trim vehicle_line vehicle_sinusoid vehicle_sign_vs_tanh vehicle_envelope \
+                     vehicle_controller_comparison controller_comparison
 
 .DEFAULT_GOAL := help
 .PHONY: help venv libtbb fmus kernel test test-fast lint run-campaign accuracy bench bench-publish clean

@@ -331,6 +331,15 @@ def headline(items: list[Claim]) -> str:
     return f"{counts[REPRODUCED]} of {len(items)} claims reproduced, {counts[PARTLY]} partly, {counts[NOT]} not"
 
 
+def _controller_blocks(results_dir: Path, in_vehicle_section: bool) -> list[Block]:
+    """The controller comparison on the full vehicle (study/vehicle_controllers.py), when run:
+    a subsection of the full-vehicle section, or a section of its own without it."""
+    from .vehicle_controllers import comparison_blocks
+
+    blocks = comparison_blocks(results_dir)
+    return blocks if in_vehicle_section or not blocks else [Heading(2, "The full vehicle"), *blocks]
+
+
 def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
     """results_dir/reproduction.md and .html from the campaigns' results."""
     r = Results(results_dir)
@@ -361,6 +370,7 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
              + ", ".join(f"[{c}]({c}/report.html)" for c in CAMPAIGNS) + "."),
         *_figures(r),
         *(vehicle.blocks if vehicle is not None else []),
+        *_controller_blocks(Path(results_dir), vehicle is not None),
         Heading(2, "Campaigns"),
         Bullets([f"`{c}`: {len(r.runs[c])} runs, "
                  f"{int((r.runs[c].status == 'completed').sum())} completed; report [{c}/report.html]({c}/report.html)"

@@ -149,11 +149,12 @@ def envelope_table(results_dir: Path) -> pd.DataFrame:
     runs["holds"] = done & (runs.rms_pos_error_ss < HOLDS)
     runs["twin_holds"] = done & (runs.kinematic_rms_pos_error_ss < HOLDS)
     runs["rplane"] = done & (runs.rms_rplane_diff < RPLANE_RMS) & (runs.rms_airspeed_error_ss < AIRSPEED_RMS)
-    runs["cause"] = [_cause(r) for _, r in runs.iterrows()]
+    runs["cause"] = [limits_cause(r) for _, r in runs.iterrows()]
     return runs
 
 
-def _cause(r: pd.Series) -> str:
+def limits_cause(r: pd.Series) -> str:
+    """Why a run does not track, or the limits active in more than ACTIVE of it (needs holds, twin_holds)."""
     if r.status != "completed":
         return f"{r.status}: {r.get('message', '')}".strip(": ")
     limits = [(r.tilt_limited_fraction, "tilt limit"), (r.rotor_limited_fraction, "rotor limits"),
