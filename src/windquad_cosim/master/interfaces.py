@@ -3,7 +3,7 @@
 
 A role's contract is derived, not written twice: its variables are the ones the
 standard wiring connects or records for that component; causality, type and
-unit are those of the project's own FMU for the role. Variables recorded with a
+unit are those of the project's own FMU for the role. Variables recorded or connected with a
 trailing "?" are optional (e.g. a controller's wind estimate w_hat_x). For a
 controller that means:
 
