@@ -151,3 +151,18 @@ def test_a_task_without_a_check_key_is_checked_in_full(tmp_path):
                                                               "parameters": {"no_such": 1.0}}}
     with pytest.raises(SystemDescriptionError, match="no_such"):
         worker.checked_report(parse_system(bad, "t"), dataclasses.replace(task, check_key="", data=bad))
+
+
+def test_runs_that_share_a_check_keep_their_own_values(tmp_path):
+    """The reused check is the structure's; each run flies its own values (and its own spec)."""
+    exp = load_experiment(_experiment(tmp_path))
+    worker._REPORTS.clear()
+    pool = InstancePool()
+    try:
+        rows = [worker.execute_run(task_of(r, exp, tmp_path), pool) for r in exp.runs]
+    finally:
+        pool.close()
+    assert [r["status"] for r in rows] == ["completed"] * 3 and len(worker._REPORTS) == 1
+    first_wind = [pq.read_table(tmp_path / "timeseries" / f"{r.run_id}.parquet")["wind.wind_x"][0].as_py()
+                  for r in exp.runs]
+    assert first_wind == [0.0, 1.0, 2.0]

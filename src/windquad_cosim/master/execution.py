@@ -35,6 +35,7 @@ from .component import DISCARD, Component, InstancePool, UnpackedFmu, is_array
 from .exchange import Link, PortMap, merged, snapshot, wrap_get, wrap_set
 from .fmitypes import FLOAT64_NAMES
 from .observers import Observer, Recorder
+from .optional import without_dropped
 from .provenance import provenance, series_fields, with_field_metadata
 from .system import SystemSpec
 from .typed_record import TypedRecorder
@@ -87,13 +88,16 @@ class Simulation:
     def __init__(self, spec: SystemSpec, observers: list[Observer] | None = None,
                  manipulators: list[Manipulator] | None = None, record: bool = True,
                  pool: InstancePool | None = None, report: CheckReport | None = None):
-        self.spec = spec
         # a campaign worker passes the check it made of this structure's first run (campaign/worker.py)
         report = report if report is not None else check_report(spec)
         if report.problems:
             raise SystemDescriptionError(report.problems, spec.source)
+        # the run's spec: its optional connections with an absent end left out (master/optional.py);
+        # made from this spec, not taken from the report, which may be another run's of its structure
+        self.spec = spec = without_dropped(spec, report.fmus)
         self.fmus: dict[str, UnpackedFmu] = report.fmus
         self.warnings: list[str] = report.warnings  # unit-less connections, algebraic loops
+        self.notes: list[str] = list(spec.dropped)  # the optional connections dropped
         self.pool = pool  # reuse instances across runs (reset) instead of loading each time
         self.timings: dict[str, float] = {}  # setup_s (load or reset, values), init_s
         # capped at the largest double: NaN and inf diverge even with divergence_limit = inf

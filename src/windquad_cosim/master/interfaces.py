@@ -3,7 +3,7 @@
 
 A role's contract is derived, not written twice: its variables are the ones the
 standard wiring connects or records for that component; causality, type and
-unit are those of the project's own FMU for the role. Variables recorded with a
+unit are those of the project's own FMU for the role. Variables recorded or connected with a
 trailing "?" are optional (e.g. a controller's wind estimate w_hat_x). For a
 controller that means:
 
@@ -50,8 +50,8 @@ def contract(role: str, wiring: Path | None = None) -> list[Requirement]:
     names: dict[str, bool] = {}
     for c in spec.connections:
         for end in (c.source, c.target):
-            if end.component == role:
-                names[end.variable] = True
+            if end.component == role:  # "?": the wiring connects it when the FMU has it
+                names[end.variable] = names.get(end.variable, False) or not end.optional
     for e in spec.record:
         if e.component == role:
             names[e.variable] = names.get(e.variable, False) or not e.optional
