@@ -128,3 +128,14 @@ def test_vehicle_claims_from_the_campaigns(vehicle_results):
     assert not edge.holds and edge.twin_holds and "tilt limit" in edge.cause
     column = study.column(1)
     assert column == REPRODUCED
+
+
+def test_the_twin_is_measured_under_the_journal_metric_settings(tmp_path):
+    """runs.parquet has no column for a campaign's [metrics]: they come from the run's journal entry."""
+    from windquad_cosim.study.selection import journal_settings
+
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "abc.json").write_text('{"run_id": "abc", "metric_settings": {"transient": 2.5}}')
+    (tmp_path / "runs" / "bad.json").write_text("{not json")
+    assert journal_settings(tmp_path, "abc").transient == 2.5
+    assert journal_settings(tmp_path, "bad").transient == journal_settings(tmp_path, "none").transient == 5.0

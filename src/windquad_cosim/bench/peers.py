@@ -81,7 +81,8 @@ def run_naive(spec: SystemSpec) -> Timing:
     master's Gauss-Seidel order (the order only; nothing else of the master)."""
     if spec.master.algorithm == "jacobi":
         raise ValueError("the naive loop is written in Gauss-Seidel order")
-    order = Simulation(spec, record=False).order  # instantiates nothing
+    checked = Simulation(spec, record=False)  # instantiates nothing
+    order, spec = checked.order, checked.spec  # the spec without its dropped optional connections
     m = spec.master
     t_start, h, n_steps = float(m.start_time), float(m.step), steps_of(spec)
     tmp = tempfile.mkdtemp(prefix="windquad-bench-naive-")
@@ -169,6 +170,7 @@ def _libcosim_execution(spec: SystemSpec, step_ns: int) -> tuple:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimSlave import CosimLocalSlave
 
+    spec = Simulation(spec, record=False).spec  # checked, without its dropped optional connections
     ex = CosimExecution.from_step_size(step_ns)
     index, variables, keep = {}, {}, []
     for name in sorted(spec.components):

@@ -1,12 +1,26 @@
-"""Picking runs out of a campaign's runs table by their parameters."""
+"""Picking runs out of a campaign's runs table by their parameters, and what a run's
+journal entry keeps beside its row."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
 
+from ..campaign.metrics import MetricSettings
 from ..errors import StudyError
+
+
+def journal_settings(campaign_dir: Path, run_id: str) -> MetricSettings:
+    """The campaign's [metrics] settings of a run, as its journal entry (runs/<id>.json)
+    keeps them (runs.parquet has no column for them); the defaults without an entry."""
+    entry = Path(campaign_dir) / "runs" / f"{run_id}.json"
+    try:
+        stored = json.loads(entry.read_text()).get("metric_settings")
+    except (OSError, json.JSONDecodeError):
+        stored = None
+    return MetricSettings(**(stored or {}))
 
 
 def one_completed(runs: pd.DataFrame, where: dict, source: Path) -> pd.Series:

@@ -26,11 +26,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ..campaign.metrics import MetricSettings, compute_metrics, sideslip
+from ..campaign.metrics import compute_metrics, sideslip
 from ..errors import StudyError
 from .document import Block, Heading, Image, Para, Table, figure_png
 from .figures import position_error
-from .selection import one_completed
+from .selection import journal_settings, one_completed
 
 VEHICLE_CAMPAIGNS = ("vehicle_trim", "vehicle_line", "vehicle_sinusoid", "vehicle_sign_vs_tanh", "vehicle_envelope")
 SPEED = 6.0            # m/s: the paper's scenarios on the vehicle (inside the envelope)
@@ -114,7 +114,7 @@ class TwinResults:
         rows = []
         for _, run in runs.iterrows():
             if run.status == "completed":
-                settings = MetricSettings(**dict(run.get("metric_settings") or {}))
+                settings = journal_settings(self.dir / campaign, run.run_id)
                 settings.t_change = 20.0 if settings.t_change is None else settings.t_change
                 settings.tau_max = TAU_MAX if settings.tau_max is None else settings.tau_max
                 run = run.copy()
@@ -194,6 +194,11 @@ def envelope_figure(env: pd.DataFrame) -> Figure:
             part = env[(env.tuning == tuning) & (env.kind == kind)]
             grid = part.pivot_table(index="W", columns="V", values="rms_pos_error_ss")
             a = ax[i, j]
+            if grid.empty:  # no run of this kind and tuning completed (or none was asked for)
+                a.set_axis_off()
+                a.text(0.5, 0.5, f"{tuning}, {kind}: no completed runs", ha="center", va="center",
+                       transform=a.transAxes)
+                continue
             im = a.imshow(np.log10(grid.to_numpy()), origin="lower", aspect="auto", cmap="viridis",
                           vmin=-3, vmax=1)
             a.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])

@@ -10,7 +10,6 @@ gives the report's section, or [] when the campaign has not been run."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -19,10 +18,11 @@ import pandas as pd
 import pyarrow.parquet as pq
 from matplotlib.figure import Figure
 
-from ..campaign.metrics import MetricSettings, compute_metrics
+from ..campaign.metrics import compute_metrics
 from ..master.provenance import read_provenance
 from .document import Block, Heading, Image, Para, Table, figure_png
 from .figures import fmu_name, position_error
+from .selection import journal_settings
 from .vehicle import HOLDS, SPEED, TAU_MAX, TILT_MAX, as_kinematic, limits_cause
 
 CAMPAIGN = "vehicle_controller_comparison"
@@ -44,14 +44,6 @@ def _series_path(results_dir: Path, campaign: str, run_id: str) -> Path:
     return Path(results_dir) / campaign / "timeseries" / f"{run_id}.parquet"
 
 
-def _settings(results_dir: Path, run_id: str) -> MetricSettings:
-    """The campaign's [metrics] settings of a run, as its journal entry (runs/<id>.json) keeps them,
-    so that the twin is measured as the campaign measured the vehicle."""
-    entry = Path(results_dir) / CAMPAIGN / "runs" / f"{run_id}.json"
-    stored = json.loads(entry.read_text()).get("metric_settings") if entry.is_file() else None
-    return MetricSettings(**(stored or {}))
-
-
 def _twin(results_dir: Path, run: pd.Series) -> tuple[dict[str, float], list[str]]:
     """The kinematic twin's metrics (as TwinResults computes them) and what the run dropped."""
     path = _series_path(results_dir, CAMPAIGN, run.run_id)
@@ -60,7 +52,7 @@ def _twin(results_dir: Path, run: pd.Series) -> tuple[dict[str, float], list[str
     dropped = read_provenance(pq.read_schema(path)).get("dropped", [])
     if run.status != "completed":
         return {}, dropped
-    settings = _settings(results_dir, run.run_id)
+    settings = journal_settings(Path(results_dir) / CAMPAIGN, run.run_id)
     settings.t_change = 20.0 if settings.t_change is None else settings.t_change
     settings.tau_max = TAU_MAX if settings.tau_max is None else settings.tau_max
     return compute_metrics(as_kinematic(pd.read_parquet(path)), settings), dropped
