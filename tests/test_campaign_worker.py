@@ -166,3 +166,29 @@ def test_runs_that_share_a_check_keep_their_own_values(tmp_path):
     first_wind = [pq.read_table(tmp_path / "timeseries" / f"{r.run_id}.parquet")["wind.wind_x"][0].as_py()
                   for r in exp.runs]
     assert first_wind == [0.0, 1.0, 2.0]
+
+
+def test_an_fmu_changed_between_runs_of_one_worker_fails_the_later_runs(tmp_path):
+    """A worker that reuses its check of a structure still holds the FMU to the checked sha256:
+    the error estimate's half-step pass (and an adaptive run) load the FMU file again, so a file
+    rebuilt after the worker's first run would be flown under the old FMU's run id."""
+    fmus = tmp_path / "fmus"
+    shutil.copytree(fmu_build_dir() / "fmi2", fmus)
+    path = _experiment(tmp_path, f'[components.controller]\nfmu = "{fmus / "controller.fmu"}"\n')
+    path.write_text(path.read_text().replace("stop_time = 2.0", 'stop_time = 2.0\nerror_estimate = "richardson"'))
+    exp = load_experiment(path)
+    tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
+    assert len({t.check_key for t in tasks}) == 1 and tasks[0].check_key
+    worker._REPORTS.clear()
+    pool = InstancePool()
+    try:
+        first = worker.execute_run(tasks[0], pool)
+        time.sleep(0.01)
+        shutil.copy(fmus / "controller_pid.fmu", fmus / "controller.fmu")  # rebuilt between two runs
+        later = [worker.execute_run(t, pool) for t in tasks[1:]]
+    finally:
+        pool.close()
+        worker._REPORTS.clear()
+    assert first["status"] == "completed"
+    assert [r["status"] for r in later] == ["invalid", "invalid"], later
+    assert all("changed after the campaign checked it" in r["message"] for r in later)

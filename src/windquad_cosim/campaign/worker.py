@@ -111,12 +111,19 @@ _REPORTS: dict[str, CheckReport] = {}  # check_key -> the interface check of its
 MAX_REPORTS = 256
 
 
+def _same_files(spec, report: CheckReport) -> bool:
+    """Each component's FMU file is still the one the report checked (unpack's cache is by path,
+    size and mtime): an error estimate's or adaptive run's own Simulation loads the file again,
+    and a rebuilt one must meet the sha256 check, not fly under the old FMU's run id."""
+    return all(report.fmus.get(n) is unpack(c.fmu) for n, c in spec.components.items())
+
+
 def checked_report(spec, task: RunTask) -> CheckReport:
     """The interface check of a task's system: made in full for the first run of a
     structure, reused for the others (the campaign checked the values they differ
     in). The FMUs must be the ones the campaign checked and named in the run id."""
     report = _REPORTS.get(task.check_key) if task.check_key else None
-    if report is not None:
+    if report is not None and _same_files(spec, report):
         return report
     report = check_report(spec)
     problems = list(report.problems)
