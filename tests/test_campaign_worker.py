@@ -62,6 +62,20 @@ def test_metrics_from_arrow_equal_metrics_from_pandas(tmp_path):
     assert _same(a, b) and not math.isnan(a["tilt_limited_fraction"]) and math.isnan(a["max_altitude_deviation"])
 
 
+def test_metrics_from_arrow_take_a_large_integer_flag_as_pandas_does(tmp_path):
+    """An FMI 3.0 Int64 flag is a float64 in the metrics, rounded as pandas rounds it: Arrow's
+    safe cast refuses an integer above 2**53, which would fail a completed run's metrics."""
+    spec = parse_system(load_experiment(_experiment(tmp_path)).runs[0].data, "test")
+    with Simulation(spec) as sim:
+        sim.run()
+        table = sim.table()
+    flags = [2**53 + 1 if i % 4 == 0 else 0 for i in range(table.num_rows)]
+    extra = table.append_column("autopilot.rotor_limited", pa.array(flags, pa.int64()))
+    extra = extra.append_column("autopilot.tilt_limited", pa.array(flags, pa.uint64()))
+    a, b = compute_metrics(extra), compute_metrics(extra.to_pandas())
+    assert _same(a, b) and a["rotor_limited_fraction"] == a["tilt_limited_fraction"] > 0
+
+
 def test_the_interface_check_is_made_once_per_structure(tmp_path):
     exp = load_experiment(_experiment(tmp_path))
     tasks = [task_of(r, exp, tmp_path) for r in exp.runs]

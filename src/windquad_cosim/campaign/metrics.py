@@ -135,7 +135,7 @@ def _col(df: Series, name: str) -> np.ndarray | None:
             return None
         column = df.column(name)
         if column.type != pa.float64():
-            column = column.cast(pa.float64())
+            column = column.cast(pa.float64(), safe=False)  # an integer above 2**53 rounded, as pandas does
         return column.to_numpy()
     return df[name].to_numpy(dtype=float) if name in df.columns else None
 
