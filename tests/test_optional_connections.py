@@ -104,6 +104,9 @@ def test_without_question_mark_a_missing_end_is_an_error_naming_it(tmp_path):
     # an unknown component is a typo, not an absent variable
     (lambda t: t.replace("controller.saturated?", "controler.saturated?"),
      "connection controler.saturated: no component 'controler' (did you mean 'controller'?)"),
+    # also on the end without "?", when the optional end is absent (the connection is not dropped)
+    (lambda t: t.replace("autopilot.saturated -> controller.saturated?", "autopilt.saturated -> controller.saturated?"),
+     "connection autopilt.saturated: no component 'autopilt' (did you mean 'autopilot'?)"),
 ])
 def test_question_mark_does_not_hide_other_faults(tmp_path, edit, message):
     problems = check_report(load_system(_variant(tmp_path, edit), NOMINAL)).problems

@@ -29,6 +29,8 @@ def dropped_connections(spec: SystemSpec, fmus: Mapping) -> list[tuple[Connectio
     optional one (an absent end without "?" is the check's error, so that one is kept)."""
     out = []
     for conn in spec.connections:
+        if any(end.component not in spec.components for end in (conn.source, conn.target)):
+            continue  # a typo in a component's name, on either end: the check's error, not a drop
         absent = [end for end in (conn.source, conn.target) if _absent(end, fmus)]
         if absent and all(end.optional for end in absent):
             why = "; ".join(f"component '{e.component}' ({fmus[e.component].path.name}) has no variable "
