@@ -206,3 +206,30 @@ def test_an_fmu_changed_between_runs_of_one_worker_fails_the_later_runs(tmp_path
     assert first["status"] == "completed"
     assert [r["status"] for r in later] == ["invalid", "invalid"], later
     assert all("changed after the campaign checked it" in r["message"] for r in later)
+
+
+def test_a_campaign_that_ends_leaves_another_campaigns_workers_running(tmp_path):
+    """Two campaigns in one process (two threads of a script): the one that ends first stops its
+    own worker processes only; it killed the other's, whose run in flight was recorded `crashed`
+    (or whose supervision raised)."""
+    import threading
+
+    long_path = _experiment(tmp_path, name="long")
+    long_path.write_text(long_path.read_text().replace("stop_time = 2.0", "stop_time = 8000.0"))
+    long_exp, short_exp = load_experiment(long_path), load_experiment(_experiment(tmp_path, name="short"))
+    options = CampaignOptions(out_dir=tmp_path / "out", workers=1, progress=False)
+    first, outcome = threading.Event(), {}
+
+    def run_long() -> None:
+        try:
+            outcome["long"] = run_campaign(long_exp, options, on_result=lambda r: first.set())
+        except BaseException as exc:  # the test reports it below
+            outcome["long"] = exc
+
+    thread = threading.Thread(target=run_long)
+    thread.start()
+    assert first.wait(120)  # the long campaign's second run is in flight from now on
+    short = run_campaign(short_exp, options)
+    thread.join(300)
+    assert short.counts == {"completed": 3}
+    assert getattr(outcome["long"], "counts", outcome["long"]) == {"completed": 3}

@@ -48,7 +48,7 @@ from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import START_HINT, RunTask, stop_all, stop_thread_supervisor, supervised_batch, supervised_run
+from .worker import START_HINT, RunTask, stop_thread_supervisor, supervised_batch, supervised_run, thread_supervisor
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected",
@@ -400,9 +400,11 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
     todo, take = iter(tasks), threading.Lock()
     results: queue.SimpleQueue = queue.SimpleQueue()
     stopping = threading.Event()
+    mine: list = []  # this campaign's supervisors: another campaign of this process keeps its workers
 
     def runner() -> None:
         try:
+            mine.append(thread_supervisor(options.run_memory))
             while not stopping.is_set():
                 with take:
                     task = next(todo, None)
@@ -412,7 +414,7 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
         except BaseException as exc:  # a bug in the supervision: the campaign stops with it
             results.put(exc)
         finally:
-            stop_thread_supervisor()  # also a child started after stop_all() below
+            stop_thread_supervisor()  # also a child started after the stop below
             results.put(_DONE)
 
     pool = [threading.Thread(target=runner, name=f"windquad-run-{i}", daemon=True) for i in range(threads)]
@@ -433,7 +435,8 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
                 yield item
     finally:
         stopping.set()
-        stop_all()  # kills the children, so threads blocked on them return at once
+        for sup in list(mine):  # kills the children, so threads blocked on them return at once
+            sup.stop()
         for t in pool:
             t.join()
 

@@ -318,6 +318,7 @@ class Supervisor:
         self._conn = None
         self.memory_limit = memory_limit  # bytes of address space per child; None: unbounded
         self.started = 0  # children started (1 + restarts)
+        self._stopping = threading.Lock()  # the campaign's thread and the run's may stop it at once
 
     def _start(self) -> None:
         parent, child = self._ctx.Pipe()
@@ -403,14 +404,16 @@ class Supervisor:
                                   "its worker was killed", task)
 
     def stop(self) -> None:
-        if self._proc is not None:
-            if self._proc.is_alive():
-                self._proc.kill()
-            self._proc.join(2.0)
-        if self._conn is not None:
-            self._conn.close()
-            shutil.rmtree(self._scratch, ignore_errors=True)
-        self._proc = self._conn = None
+        with self._stopping:
+            proc, conn = self._proc, self._conn
+            if proc is not None and proc.pid is not None:  # (pid None: made, not yet started)
+                if proc.is_alive():
+                    proc.kill()
+                proc.join(2.0)
+            if conn is not None:
+                conn.close()
+                shutil.rmtree(self._scratch, ignore_errors=True)
+            self._proc = self._conn = None
 
 
 _local = threading.local()
@@ -437,6 +440,9 @@ def stop_thread_supervisor() -> None:
     if sup is not None:
         sup.stop()
         _local.supervisor = None
+        with _all_lock:
+            if sup in _all:
+                _all.remove(sup)
 
 
 def stop_all() -> None:
