@@ -155,3 +155,16 @@ def test_an_ssp_annotation_cannot_add_a_connection_its_ssd_lacks(tmp_path):
             dst.writestr(item, data)
     with pytest.raises(SystemDescriptionError, match="not among the SSD's connections"):
         load_system(bad)
+
+
+def test_a_question_mark_without_a_variable_is_listed_with_the_other_problems(tmp_path):
+    """'controller.?' is one problem of the file, naming its connection; the file's other
+    problems are listed with it, not hidden behind it."""
+    path = _variant(tmp_path, lambda t: t.replace("controller.saturated?", "controller.?")
+                    .replace('"plant.x -> controller.x",', '"plant.x -> controller.x",\n    "plant.y controller.y",'))
+    with pytest.raises(SystemDescriptionError) as err:
+        load_system(path)
+    problems = err.value.problems
+    assert "connection 'autopilot.saturated -> controller.?': 'controller.?' is not of the form " \
+           "component.variable" in problems, problems
+    assert any("'plant.y controller.y' is not of the form" in p for p in problems), problems

@@ -261,8 +261,11 @@ def parse_system(data: dict, source: str = "<memory>") -> SystemSpec:
         if not m:
             problems.append(f"connection '{text}' is not of the form 'comp.output -> comp.input'")
             continue
-        connections.append(Connection(Endpoint.parse(f"{m[1]}.{m[2]}", "connection"),
-                                      Endpoint.parse(f"{m[3]}.{m[4]}", "connection")))
+        try:  # 'b.?' (a "?" with no variable): this connection's problem, listed with the others
+            connections.append(Connection(Endpoint.parse(f"{m[1]}.{m[2]}", f"connection '{text}'"),
+                                          Endpoint.parse(f"{m[3]}.{m[4]}", f"connection '{text}'")))
+        except SystemDescriptionError as exc:
+            problems.extend(exc.problems)
     raw_master = dict(data.get("master", {}))
     master = MasterSettings()
     for key, value in raw_master.items():
