@@ -24,7 +24,8 @@ def check_interface_cmd(ctx: click.Context, fmu: Path, role: str) -> None:
     FMU is an FMI 2.0 or 3.0 co-simulation FMU; it is compared with the variables,
     causalities and units the standard wiring (experiments/systems/windquad.toml)
     needs of the --role component. FMU may also be an SSP (an .ssp archive or an
-    unpacked .ssd) or a system or experiment TOML file: then the whole system goes
+    unpacked .ssd) or a system TOML file (an experiment with a [design] is refused:
+    `windquad run-campaign --dry-run` checks each of its runs): then the whole system goes
     through the interface check (its FMUs, connections, parameter values and master
     settings; an optional connection "a.y -> b.u?" whose end is absent is dropped,
     and a note says so), and each component named after a role is compared with
