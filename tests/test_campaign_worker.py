@@ -233,3 +233,32 @@ def test_a_campaign_that_ends_leaves_another_campaigns_workers_running(tmp_path)
     thread.join(300)
     assert short.counts == {"completed": 3}
     assert getattr(outcome["long"], "counts", outcome["long"]) == {"completed": 3}
+
+
+def test_a_batch_whose_worker_cannot_restart_keeps_its_finished_runs(tmp_path):
+    """A Dask task's batch: the run that crashed its worker is recorded, the next one cannot get a
+    worker (the interpreter to spawn is gone), and the batch ends there with what it has done."""
+    import multiprocessing as mp
+
+    from windquad_cosim.fmubuild.build import build_fmu
+
+    faulty = build_fmu(ROOT / "tests" / "fmus" / "faulty", "2.0", ROOT / "build" / "test-fmus").resolve()
+    path = tmp_path / "faulty.toml"
+    path.write_text(f'connections = []\n[campaign]\nname = "faulty"\n[components.f]\nfmu = "{faulty}"\n'
+                    '[master]\nstep = 0.01\nstop_time = 0.2\n[record]\ninterval = 0.01\nvariables = ["f.y"]\n'
+                    '[design]\nmethod = "zip"\n[design.values]\n"f.mode" = [0, 1, 0]\n'
+                    '"f.fault_time" = [0.05, 0.05, 0.06]\n')
+    exp = load_experiment(path)
+    (tmp_path / "timeseries").mkdir()
+    tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
+    worker.thread_supervisor(None).start()  # a worker, started while the interpreter is there
+    executable = mp.spawn.get_executable()
+    mp.set_executable("/bin/false")
+    try:
+        out = worker.supervised_batch(tasks, 30.0)
+    finally:
+        mp.set_executable(executable)
+        worker.stop_thread_supervisor()
+    assert [r.get("status") for r in out[:2]] == ["completed", "crashed"] and len(out) == 3
+    assert "could not start, 2 times" in out[2][worker.START_FAILURE]
+    assert (tmp_path / "timeseries" / f"{tasks[0].run_id}.parquet").is_file()

@@ -48,7 +48,15 @@ from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .results_io import write_json_atomic, write_parquet_atomic
-from .worker import START_HINT, RunTask, stop_thread_supervisor, supervised_batch, supervised_run, thread_supervisor
+from .worker import (
+    START_FAILURE,
+    START_HINT,
+    RunTask,
+    stop_thread_supervisor,
+    supervised_batch,
+    supervised_run,
+    thread_supervisor,
+)
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected",
@@ -421,7 +429,7 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
     for t in pool:
         t.start()
     try:
-        running = threads
+        running, error = threads, None
         while running:
             try:
                 item = results.get(timeout=0.5)  # a timeout keeps Ctrl-C deliverable to this thread
@@ -430,9 +438,12 @@ def _local_results(tasks: list[RunTask], options: CampaignOptions) -> Iterable[d
             if item is _DONE:
                 running -= 1
             elif isinstance(item, BaseException):
-                raise item
+                error = error or item
+                stopping.set()  # the other threads end their runs in flight, which are still journaled
             else:
                 yield item
+        if error is not None:
+            raise error
     finally:
         stopping.set()
         for sup in list(mine):  # kills the children, so threads blocked on them return at once
@@ -514,7 +525,10 @@ def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Ite
         except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died, again and again
             results = [{"run_id": task.run_id, "status": ExitReason.CRASHED.value,
                         "message": f"Dask worker lost: {type(exc).__name__}: {exc}"} for task in by_key[fut.key]]
-        yield from results
+        for result in results:
+            if START_FAILURE in result:  # the batch's finished runs are journaled first
+                raise WorkerStartError(result[START_FAILURE])
+            yield result
 
 
 def _close_dask(dask_client) -> None:

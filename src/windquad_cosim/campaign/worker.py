@@ -462,6 +462,18 @@ def supervised_run(task: RunTask, timeout: float | None, memory_limit: int | Non
     return thread_supervisor(memory_limit).run(task, timeout)
 
 
+START_FAILURE = "worker_start_failure"  # the last entry of a batch whose worker could not start again
+
+
 def supervised_batch(tasks: list[RunTask], timeout: float | None, memory_limit: int | None = None) -> list[dict]:
-    """A batch of runs (one Dask task), one after the other in this thread's supervised child."""
-    return [supervised_run(task, timeout, memory_limit) for task in tasks]
+    """A batch of runs (one Dask task), one after the other in this thread's supervised child.
+    If its worker cannot be started (again), the batch ends with the runs done so far, which
+    are kept, and a START_FAILURE entry: the campaign stops with it (runner._dask_results)."""
+    out = []
+    for task in tasks:
+        try:
+            out.append(supervised_run(task, timeout, memory_limit))
+        except WorkerStartError as exc:
+            out.append({START_FAILURE: str(exc)})
+            break
+    return out
