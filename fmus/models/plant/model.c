@@ -11,9 +11,10 @@ static double airspeed(const Variables *v, const double s[N_STATES]) {
 }
 
 static void derivatives(const Variables *v, const double s[N_STATES], double d[N_STATES]) {
-    double va = airspeed(v, s);
-    d[S_X] = va * cos(s[S_PSI]) + v->wind_x;
-    d[S_Y] = va * sin(s[S_PSI]) + v->wind_y;
+    /* psi read once: d may alias s for the compiler, which then cannot pair cos and sin into one sincos */
+    double va = airspeed(v, s), psi = s[S_PSI], c = cos(psi), sn = sin(psi);
+    d[S_X] = va * c + v->wind_x;
+    d[S_Y] = va * sn + v->wind_y;
     d[S_PSI] = s[S_R];
     d[S_R] = sat(v->tau_psi, v->tau_max) / v->I_z;
     d[S_VA] = v->T_v > 0.0 ? (sat(v->v_q, v->v_max) - s[S_VA]) / v->T_v : 0.0;
