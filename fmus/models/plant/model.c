@@ -2,6 +2,9 @@
 #include <math.h>
 
 #include "cosim.h"
+#include "rk4.h"
+
+typedef char state_fits_rk4[N_STATES <= RK4_MAX_STATES ? 1 : -1];  /* rk4.h's stage arrays */
 
 static double sat(double u, double limit) { return fmax(-limit, fmin(limit, u)); }
 
@@ -10,7 +13,8 @@ static double airspeed(const Variables *v, const double s[N_STATES]) {
     return v->T_v > 0.0 ? s[S_VA] : sat(v->v_q, v->v_max);
 }
 
-static void derivatives(const Variables *v, const double s[N_STATES], double d[N_STATES]) {
+static void derivatives(const void *model, const double *s, double *d) {
+    const Variables *v = (const Variables *)model;
     /* psi read once: d may alias s for the compiler, which then cannot pair cos and sin into one sincos */
     double va = airspeed(v, s), psi = s[S_PSI], c = cos(psi), sn = sin(psi);
     d[S_X] = va * c + v->wind_x;
@@ -43,24 +47,10 @@ void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
     v->vy = v->v_a * sin(v->psi) + v->wind_y;
 }
 
-static void rk4(const Variables *v, double s[N_STATES], double dt) {
-    double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], tmp[N_STATES];
-    int i;
-    derivatives(v, s, k1);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + 0.5 * dt * k1[i];
-    derivatives(v, tmp, k2);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + 0.5 * dt * k2[i];
-    derivatives(v, tmp, k3);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + dt * k3[i];
-    derivatives(v, tmp, k4);
-    for (i = 0; i < N_STATES; i++) s[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-}
-
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
     /* n sub-steps of h_int, the last one shortened to land exactly on t + h */
-    long n = (long)ceil(h / m->v.h_int - 1e-9), i;
+    long n = rk4_substeps(h, m->v.h_int), i;
     (void)inst; (void)t;
-    if (n < 1) n = 1;
-    for (i = 0; i < n; i++) rk4(&m->v, m->s, i < n - 1 ? m->v.h_int : h - (double)(n - 1) * m->v.h_int);
+    for (i = 0; i < n; i++) rk4_step(derivatives, &m->v, m->s, N_STATES, rk4_substep(i, n, h, m->v.h_int));
     return STATUS_OK;
 }

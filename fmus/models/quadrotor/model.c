@@ -8,13 +8,17 @@
 
 #include "cosim.h"
 #include "rigid_body.h"
+#include "rk4.h"
+
+typedef char state_fits_rk4[N_STATES <= RK4_MAX_STATES ? 1 : -1];  /* rk4.h's stage arrays */
 
 static const double PI = 3.14159265358979323846;
 
 static double clip(double u, double lo, double hi) { return fmax(lo, fmin(hi, u)); }
 static double wrap(double a) { return a - 2.0 * PI * ceil((a - PI) / (2.0 * PI)); }
 
-static void derivatives(const ModelData *m, const double s[N_STATES], double d[N_STATES]) {
+static void derivatives(const void *model, const double *s, double *d) {
+    const ModelData *m = (const ModelData *)model;
     const Variables *v = &m->v;
     const double wind[3] = {v->wind_x, v->wind_y, v->wind_z};
     const double cmd[4] = {v->omega_c_1, v->omega_c_2, v->omega_c_3, v->omega_c_4};
@@ -167,28 +171,14 @@ void model_calculate_outputs(const Instance *inst, ModelData *m, double t) {
     v->v_a = v->va_x * cp + v->va_y * sp;
 }
 
-static void rk4(const ModelData *m, double s[N_STATES], double dt) {
-    double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], tmp[N_STATES];
-    int i;
-    derivatives(m, s, k1);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + 0.5 * dt * k1[i];
-    derivatives(m, tmp, k2);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + 0.5 * dt * k2[i];
-    derivatives(m, tmp, k3);
-    for (i = 0; i < N_STATES; i++) tmp[i] = s[i] + dt * k3[i];
-    derivatives(m, tmp, k4);
-    for (i = 0; i < N_STATES; i++) s[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-}
-
 Status model_do_step(Instance *inst, ModelData *m, double t, double h) {
     /* n sub-steps of h_int, the last one shortened to land exactly on t + h;
      * the quaternion renormalised and the yaw unwrapped after each */
-    long n = (long)ceil(h / m->v.h_int - 1e-9), i;
+    long n = rk4_substeps(h, m->v.h_int), i;
     (void)inst;
     (void)t;
-    if (n < 1) n = 1;
     for (i = 0; i < n; i++) {
-        rk4(m, m->s, i < n - 1 ? m->v.h_int : h - (double)(n - 1) * m->v.h_int);
+        rk4_step(derivatives, m, m->s, N_STATES, rk4_substep(i, n, h, m->v.h_int));
         normalise(m->s + S_Q);
         m->psi += wrap(yaw_of(m->s + S_Q) - m->psi);
     }

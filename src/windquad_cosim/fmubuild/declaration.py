@@ -60,9 +60,11 @@ class ModelDeclaration:
         return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
 
     def shared_sources(self) -> list[Path]:
-        """The .c and .h files of fmus/shared this model uses."""
+        """The .h files of fmus/shared this model uses, and their .c files (a header may stand alone:
+        rk4.h is all inline, so that each model's derivatives are inlined into it)."""
         shared = self.directory.parent.parent / "shared"
-        return [shared / f"{name}{ext}" for name in self.uses for ext in (".h", ".c")]
+        return [p for name in self.uses for p in (shared / f"{name}.h", shared / f"{name}.c")
+                if p.suffix == ".h" or p.is_file()]
 
     def of_causality(self, causality: str) -> list[Variable]:
         return [v for v in self.variables if v.causality == causality]
