@@ -159,3 +159,20 @@ def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path)
     assert report.returncode == 2 and "is not writable" in report.stderr
     missing = windquad("simulate", STRAIGHT, "--out", tmp_path / "no" / "such" / "x.parquet")
     assert missing.returncode == 2 and "does not exist" in missing.stderr
+
+
+def test_a_master_setting_nothing_set_is_said_with_its_default(tmp_path):
+    """An SSP without a DefaultExperiment stopTime, or a system without [master]: the defaults are
+    used, and simulate says which and how to set them."""
+    from cli_run import windquad
+    from windquad_cosim.paths import built_fmu
+
+    path = tmp_path / "bare.toml"
+    path.write_text(f'connections = []\n[components.w]\nfmu = "{built_fmu("wind")}"\n'
+                    '[master]\nstep = 0.05\n[record]\nvariables = ["w.wind_x"]\n')
+    proc = windquad("simulate", path, "--out", tmp_path / "s.parquet")
+    assert proc.returncode == 0, proc.stderr
+    assert f"note: master.stop_time is not set in {path}: the default 10 s is used" in proc.stderr
+    assert "master.step is not set" not in proc.stderr
+    proc = windquad("simulate", path, "--set", "master.stop_time=1", "--out", tmp_path / "s.parquet")
+    assert "stop_time is not set" not in proc.stderr

@@ -102,6 +102,14 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
         raise click.exceptions.Exit(ExitCode.FAILED)
 
 
+def default_settings(spec) -> list[str]:
+    """The master settings that decide the run but that nothing set (e.g. an SSP without a
+    DefaultExperiment stopTime): the defaults are used, and said."""
+    given = spec.raw.get("master") or {}
+    return [f"master.{key} is not set in {spec.source}: the default {getattr(spec.master, key):g} s is used "
+            f"(--set master.{key}=... sets it)" for key in ("stop_time", "step") if key not in given]
+
+
 def _interval_for(experiment: Path, step: float) -> float | None:
     """--step changes the base step: the experiment's record.interval, when the
     new step no longer divides it, becomes the step itself (said on stderr)."""
@@ -171,6 +179,8 @@ def _run_pooled(spec, pool, Simulation):
         for w in sim.warnings:
             click.echo(f"warning: {w}", err=True)
         for n in sim.notes:  # an optional connection dropped: said, never silent
+            click.echo(f"note: {n}", err=True)
+        for n in default_settings(spec):
             click.echo(f"note: {n}", err=True)
         bar = None
         if (sim.total_steps or 0) >= 200_000:  # a bar on a terminal, a line every 10 % in a log
