@@ -262,3 +262,23 @@ def test_a_batch_whose_worker_cannot_restart_keeps_its_finished_runs(tmp_path):
     assert [r.get("status") for r in out[:2]] == ["completed", "crashed"] and len(out) == 3
     assert "could not start, 2 times" in out[2][worker.START_FAILURE]
     assert (tmp_path / "timeseries" / f"{tasks[0].run_id}.parquet").is_file()
+
+
+def test_a_resume_tells_a_whole_series_file_from_a_damaged_one(tmp_path):
+    """parquet_intact (12 bytes read per file) against what pyarrow itself can read."""
+    from windquad_cosim.campaign.results_io import parquet_intact
+
+    whole = tmp_path / "whole.parquet"
+    pq.write_table(pa.table({"time": [0.0, 0.5], "x": [1.0, 2.0]}), whole)
+    data = whole.read_bytes()
+    cases = {"truncated": data[:-1], "cut in half": data[: len(data) // 2], "empty": b"",
+             "overwritten": bytes(len(data)), "footer too long": data[:-8] + (len(data)).to_bytes(4, "little")
+             + b"PAR1", "another format": b"ARROW1" + data[6:]}
+    assert parquet_intact(whole) and not parquet_intact(tmp_path / "missing.parquet")
+    for name, content in cases.items():
+        path = tmp_path / f"{name}.parquet"
+        path.write_bytes(content)
+        assert not parquet_intact(path), name
+        if name != "another format":  # pyarrow reads the footer only: a bad head it lets pass, we rerun
+            with pytest.raises((OSError, pa.ArrowException)):
+                pq.read_metadata(path)  # what the cheap check stands for

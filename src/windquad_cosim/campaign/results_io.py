@@ -63,3 +63,25 @@ def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Pa
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+PARQUET_MAGIC = b"PAR1"
+
+
+def parquet_intact(path: Path | str) -> bool:
+    """Whether path holds a whole Parquet file: the magic at both ends and a footer that fits
+    (what a truncated, emptied or overwritten file lacks). Reads 12 bytes, parses nothing: a
+    resume checks every finished run's series, 10,000 of them in a fraction of a second."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4)
+            size = f.seek(0, os.SEEK_END)
+            if size < 12:
+                return False
+            f.seek(size - 8)
+            tail = f.read(8)
+    except OSError:
+        return False
+    footer = int.from_bytes(tail[:4], "little")
+    return head == PARQUET_MAGIC and tail[4:] == PARQUET_MAGIC and 0 < footer <= size - 12
+

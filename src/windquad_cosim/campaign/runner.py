@@ -47,7 +47,7 @@ from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .folder import LOCK_NAME, FolderLock, campaign_folder, move, remove
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
-from .results_io import write_json_atomic, write_parquet_atomic
+from .results_io import parquet_intact, write_json_atomic, write_parquet_atomic
 from .worker import (
     START_FAILURE,
     START_HINT,
@@ -357,8 +357,6 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
 
 def _drop_lost_series(directory: Path, journal: dict[str, dict]) -> None:
     """A finished run whose series file is missing or damaged is not done: it runs again."""
-    import pyarrow.parquet as pq
-
     from .worker import MEASURED
 
     lost = []
@@ -366,9 +364,7 @@ def _drop_lost_series(directory: Path, journal: dict[str, dict]) -> None:
         if not entry.get("series", entry.get("status") in MEASURED):
             continue
         series = directory / "timeseries" / f"{run_id}.parquet"
-        try:
-            pq.read_metadata(series)
-        except (OSError, ValueError, pa.ArrowException):
+        if not parquet_intact(series):
             lost.append(run_id)
             journal.pop(run_id)
             remove(series, directory)
@@ -382,18 +378,20 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
     """Finished runs measured under other [metrics] settings, or without one of
     today's metrics (a journal written before a metric was added or renamed), are
     measured again from their stored series (the simulation itself is not repeated)."""
-    import pandas as pd
+    import pyarrow.parquet as pq
 
     from .worker import MEASURED, run_metrics
 
     wanted = asdict(exp.metric_settings)
     for run in exp.runs:
         entry = journal.get(run.run_id)
-        series = directory / "timeseries" / f"{run.run_id}.parquet"
-        if (entry is None or not series.exists() or entry.get("status") not in MEASURED
+        if (entry is None or entry.get("status") not in MEASURED
                 or (entry.get("metric_settings") == wanted and all(n in entry for n in METRIC_NAMES))):
             continue
-        entry.update(run_metrics(run.spec, pd.read_parquet(series), wanted))
+        series = directory / "timeseries" / f"{run.run_id}.parquet"
+        if not series.exists():
+            continue
+        entry.update(run_metrics(run.spec, pq.read_table(series), wanted))
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
 
 
