@@ -205,3 +205,32 @@ def test_run_ids_are_what_they_were():
                          "connections": ["a.y -> b.u"], "master": {"step": 0.01, "stop_time": 1.0},
                          "record": {"variables": ["a.y", "b.y"], "interval": 0.02}})
     assert run_id_of(spec, {"a": "0" * 64, "b": "1" * 64}) == "641ffc84eb3cbae9"
+
+
+def test_runs_table_columns_follow_one_typing_rule_on_any_values():
+    """column_array's Arrow-inferred fast path gives what its rule says, for any mix of values:
+    bool, int64, float64 (numbers, booleans among numbers), else text (lists and tables as JSON)."""
+    import json
+    import random
+
+    import pyarrow as pa
+
+    from windquad_cosim.campaign.runner import column_array
+
+    def rule(values):
+        present = [v for v in values if v is not None]
+        if present and all(isinstance(v, bool) for v in present):
+            return pa.array(values, pa.bool_())
+        if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+            return pa.array(values, pa.int64())
+        if all(isinstance(v, (int, float)) for v in present):
+            return pa.array([None if v is None else float(v) for v in values], pa.float64())
+        return pa.array([v if v is None or isinstance(v, str) else json.dumps(v, sort_keys=True) for v in values])
+
+    pool = [None, True, False, 0, 1, -5, 2 ** 40, 1.5, float("nan"), float("inf"), "a", "", [1, 2], {"k": 1}, 2.0]
+    rng = random.Random(1)
+    for _ in range(5000):
+        kinds = rng.sample(pool, k=rng.randint(1, 4))
+        values = [rng.choice(kinds) for _ in range(rng.randint(0, 6))]
+        got, want = column_array(values), rule(values)
+        assert got.type == want.type and got.to_pylist().__repr__() == want.to_pylist().__repr__(), values

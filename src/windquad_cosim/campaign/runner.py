@@ -180,9 +180,18 @@ def _row(run: Run, entry: dict, exp: Experiment) -> dict:
     return row
 
 
+_INFERRED = (pa.bool_(), pa.int64(), pa.float64(), pa.string())  # what Arrow infers as the rule below says
+
+
 def column_array(values: list) -> pa.Array:
     """One runs.parquet column with one type across runs: bool, int64, float64
     (numbers, and booleans among numbers), else text (lists and tables as JSON)."""
+    try:  # the common columns in one C pass (10,000 runs x 140 columns: the Python rule took a second)
+        inferred = pa.array(values)
+    except (pa.ArrowException, OverflowError, TypeError, ValueError):
+        inferred = None
+    if inferred is not None and inferred.type in _INFERRED:
+        return inferred
     present = [v for v in values if v is not None]
     if present and all(isinstance(v, bool) for v in present):
         return pa.array(values, pa.bool_())

@@ -79,17 +79,23 @@ def run_campaign_cmd(experiment: Path, sets: dict[str, Any], workers: int | None
 
 def _summary(exp, result, no_report: bool) -> None:
     """The counts, the runs table with the main metrics, the failures, and the report."""
-    import pandas as pd
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
 
-    runs = pd.read_parquet(result.directory / "runs.parquet")
+    path = result.directory / "runs.parquet"
+    cols = ["run_id", "status", *exp.swept, *SUMMARY_METRICS]
+    present = set(pq.read_schema(path).names)
+    cols = [c for c in cols if c in present]
+    # the columns shown, the rows shown: a 10,000-run table is neither read whole nor converted
+    runs = pq.read_table(path, columns=list(dict.fromkeys([*cols, "index", "message"])))
+    runs = runs.take(pc.sort_indices(runs, [("index", "ascending")]))
     click.echo(f"\n{exp.name}: {result.total} runs, {result.ran} ran now, {result.skipped} already done; "
                + ", ".join(f"{n} {s}" for s, n in sorted(result.counts.items())))
-    cols = ["run_id", "status", *exp.swept, *SUMMARY_METRICS]
-    click.echo(table(runs.sort_values("index").to_dict("records"), [c for c in cols if c in runs.columns], limit=25))
-    failed = runs[runs.status != "completed"]
-    for _, r in failed.head(10).iterrows():
-        said = f"{r.status}: {r.message}" if r.message else r.status
-        click.echo(f"  {r.run_id} {said}")
+    click.echo(table(runs.slice(0, 25).to_pylist(), cols, total=runs.num_rows))
+    failed = runs.filter(pc.not_equal(runs["status"], "completed")).slice(0, 10).to_pylist()
+    for r in failed:
+        said = f"{r['status']}: {r['message']}" if r["message"] else r["status"]
+        click.echo(f"  {r['run_id']} {said}")
     if not no_report:
         from ..study.updates import update_report
 

@@ -30,13 +30,16 @@ def cell(value: Any) -> str:
     return str(value)
 
 
-def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], limit: int | None = None) -> str:
+def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], limit: int | None = None,
+          total: int | None = None) -> str:
     """Left-aligned columns two spaces apart, a header line first; past `limit` rows, a
-    '... N more' line instead of the rest."""
+    '... N more' line instead of the rest. `total`: rows are the first of that many (the
+    caller read only what is shown)."""
     shown = rows if limit is None else rows[:limit]
     cells = [[cell(r.get(c, "")) for c in columns] for r in shown]
     widths = [max([len(c), *(len(r[i]) for r in cells)]) for i, c in enumerate(columns)]
     lines = ["  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in [list(columns), *cells]]
-    if limit is not None and len(rows) > limit:
-        lines.append(f"... {len(rows) - limit} more")
+    more = (len(rows) if total is None else total) - len(shown)
+    if more > 0:
+        lines.append(f"... {more} more")
     return "\n".join(lines)

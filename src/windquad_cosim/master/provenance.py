@@ -154,9 +154,9 @@ def _package_versions() -> dict[str, str]:
 
     out = {"windquad-cosim": __version__, "python": sys.version.split()[0], "fmpy": fmpy.__version__,
            "numpy": numpy.__version__, "pyarrow": pa.__version__}
-    try:
-        import pandas
-        out["pandas"] = pandas.__version__
+    try:  # its installed version, without importing it (a campaign worker never does)
+        from importlib.metadata import version
+        out["pandas"] = version("pandas")
     except ImportError:  # pragma: no cover - a dependency of the package
         pass
     return out

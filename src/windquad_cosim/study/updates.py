@@ -22,14 +22,14 @@ def update_report(results_dir: Path | str, selected: int | None = None,
                   force: bool = False) -> tuple[Path, Path, bool]:
     """results_dir/report.md and .html, drawn again when runs.parquet, the manifest, `selected`
     or the code changed (or force); returns (md, html, drawn)."""
-    from .report import write_report
-
     results_dir = Path(results_dir)
     md, html, stamp = results_dir / "report.md", results_dir / "report.html", results_dir / "report.inputs.json"
     runs = results_dir / "runs.parquet"
     value = digest([runs], {"manifest": _manifest(results_dir), "selected": selected})
     if not force and is_fresh(stamp, value, [md, html]):
         return md, html, False
+    from .report import write_report  # (matplotlib and pandas: imported only to draw)
+
     md, html = write_report(results_dir, selected)
     record(stamp, value, [runs, results_dir / "manifest.json"])
     return md, html, True
@@ -38,14 +38,14 @@ def update_report(results_dir: Path | str, selected: int | None = None,
 def update_accuracy(results_dir: Path | str, force: bool = False):
     """accuracy.md and accuracy.png of a step-size study; (md, png, errors, orders, drawn), with
     errors and orders None when nothing was drawn."""
-    from .accuracy import write_accuracy
-
     results_dir = Path(results_dir)
     md, png, stamp = results_dir / "accuracy.md", results_dir / "accuracy.png", results_dir / "accuracy.inputs.json"
     runs = results_dir / "runs.parquet"
     value = digest([runs], {"manifest": _manifest(results_dir)})
     if not force and is_fresh(stamp, value, [md, png]):
         return md, png, None, None, False
+    from .accuracy import write_accuracy
+
     md, png, errors, orders = write_accuracy(results_dir)
     record(stamp, value, [runs, results_dir / "manifest.json"])
     return md, png, errors, orders, True
