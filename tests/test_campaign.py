@@ -336,3 +336,32 @@ def test_a_campaign_swapping_fmus_keeps_one_schema(tmp_path):
     by_run = series.groupby(series.run_id.astype(str))
     assert by_run.get_group(paper)["controller.w_hat_x"].notna().all()
     assert by_run.get_group(nominal)["controller.w_hat_x"].isna().all()
+
+
+def test_a_resume_reruns_a_series_whose_footer_is_damaged_or_is_another_runs(tmp_path):
+    """A finished run counts as done only when its own series can be read: a byte flipped in the
+    footer (the magic and the footer length intact) and another run's valid file in its place are
+    both run again, and the runs table holds what each run's series says."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    exp = load_experiment(experiment(tmp_path, SMALL))
+    first = run_campaign(exp, CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False))
+    series = sorted((first.directory / "timeseries").glob("*.parquet"))
+    flipped, swapped, donor = series[0], series[1], series[2]
+    data = bytearray(flipped.read_bytes())
+    footer = int.from_bytes(data[-8:-4], "little")
+    data[len(data) - 8 - footer // 2] ^= 0xFF  # inside the footer's thrift
+    flipped.write_bytes(bytes(data))
+    try:
+        pq.read_table(flipped)
+        readable = True
+    except (OSError, pa.ArrowException):
+        readable = False
+    swapped.write_bytes(donor.read_bytes())
+    again = run_campaign(load_experiment(experiment(tmp_path, SMALL)),
+                         CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False))
+    assert readable is False and again.ran == 2, again
+    for path in (flipped, swapped):
+        table = pq.read_table(path)
+        assert set(table.column("run_id").to_pylist()) == {path.stem}

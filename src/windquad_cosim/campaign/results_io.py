@@ -3,6 +3,7 @@ everything is written to a temporary file beside its target and renamed."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -68,20 +69,43 @@ def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Pa
 PARQUET_MAGIC = b"PAR1"
 
 
-def parquet_intact(path: Path | str) -> bool:
+def _footer_of(f, size: int) -> bytes | None:
+    """The footer (thrift metadata, its length and the closing magic) of an open Parquet file."""
+    if size < 12:
+        return None
+    f.seek(size - 8)
+    tail = f.read(8)
+    length = int.from_bytes(tail[:4], "little")
+    if tail[4:] != PARQUET_MAGIC or not 0 < length <= size - 12:
+        return None
+    f.seek(size - 8 - length)
+    return f.read(length) + tail
+
+
+def series_footer(path: Path | str) -> str | None:
+    """The sha256 of a Parquet file's footer, which holds every column chunk's offsets and
+    statistics and the schema metadata (a campaign series: its run id): what the journal keeps of
+    the file it wrote, so that a resume tells that file from a damaged one or another run's."""
+    try:
+        with open(path, "rb") as f:
+            footer = _footer_of(f, f.seek(0, os.SEEK_END))
+    except OSError:
+        return None
+    return None if footer is None else hashlib.sha256(footer).hexdigest()
+
+
+def parquet_intact(path: Path | str, footer: str | None = None) -> bool:
     """Whether path holds a whole Parquet file: the magic at both ends and a footer that fits
-    (what a truncated, emptied or overwritten file lacks). Reads 12 bytes, parses nothing: a
-    resume checks every finished run's series, 10,000 of them in a fraction of a second."""
+    (what a truncated, emptied or overwritten file lacks) and, given `footer` (series_footer of the
+    file as written), that very footer (a byte changed in it, or another file in its place, fails).
+    Reads the footer only, parses nothing: a resume checks every finished run's series, 10,000 of
+    them in a fraction of a second."""
     try:
         with open(path, "rb") as f:
             head = f.read(4)
-            size = f.seek(0, os.SEEK_END)
-            if size < 12:
-                return False
-            f.seek(size - 8)
-            tail = f.read(8)
+            found = _footer_of(f, f.seek(0, os.SEEK_END))
     except OSError:
         return False
-    footer = int.from_bytes(tail[:4], "little")
-    return head == PARQUET_MAGIC and tail[4:] == PARQUET_MAGIC and 0 < footer <= size - 12
-
+    if head != PARQUET_MAGIC or found is None:
+        return False
+    return footer is None or hashlib.sha256(found).hexdigest() == footer

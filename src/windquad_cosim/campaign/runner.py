@@ -373,7 +373,7 @@ def _drop_lost_series(directory: Path, journal: dict[str, dict]) -> None:
         if not entry.get("series", entry.get("status") in MEASURED):
             continue
         series = directory / "timeseries" / f"{run_id}.parquet"
-        if not parquet_intact(series):
+        if not parquet_intact(series, entry.get("series_footer")):  # (journals before it: the magic)
             lost.append(run_id)
             journal.pop(run_id)
             remove(series, directory)

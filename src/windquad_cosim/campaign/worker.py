@@ -37,7 +37,7 @@ from ..master.component import InstancePool, unpack
 from ..master.system import parse_system
 from ..scratch import make_scratch
 from .metrics import MetricSettings, compute_metrics
-from .results_io import SERIES_OPTIONS, write_parquet_atomic
+from .results_io import SERIES_OPTIONS, series_footer, write_parquet_atomic
 
 
 def _value(spec, component: str, name: str, default: float) -> float:
@@ -181,6 +181,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
         if out["status"] in MEASURED:  # a diverged or failed run's numbers would look plausible
             out.update(run_metrics(spec, table, task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries), **SERIES_OPTIONS)
+        out["series_footer"] = series_footer(task.timeseries)  # what a resume finds again, or reruns
         out["write_s"] = time.perf_counter() - t2
         out["series"] = True  # the journal entry promises a readable series file
     out["wall_time_s"] = time.perf_counter() - t0
@@ -205,6 +206,7 @@ def _adaptive_run(task: RunTask, spec, checked, pool, out: dict, t0: float) -> d
         if out["status"] in MEASURED:
             out.update(run_metrics(spec, table, task.metrics))
         write_parquet_atomic(campaign_series(table, task), Path(task.timeseries))
+        out["series_footer"] = series_footer(task.timeseries)
         out["write_s"] = time.perf_counter() - t2
     out["wall_time_s"] = time.perf_counter() - t0
     return out
