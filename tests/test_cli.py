@@ -176,3 +176,19 @@ def test_a_master_setting_nothing_set_is_said_with_its_default(tmp_path):
     assert "master.step is not set" not in proc.stderr
     proc = windquad("simulate", path, "--set", "master.stop_time=1", "--out", tmp_path / "s.parquet")
     assert "stop_time is not set" not in proc.stderr
+
+
+def test_an_adaptive_run_says_the_master_settings_nothing_set_too(tmp_path):
+    """master.step_control = "adaptive" takes its own path through simulate: the default
+    stop time it runs to is said there as well."""
+    from cli_run import windquad
+    from windquad_cosim.paths import built_fmu
+
+    path = tmp_path / "adaptive.toml"
+    path.write_text(f'connections = []\n[components.w]\nfmu = "{built_fmu("wind")}"\n'
+                    '[master]\nstep = 0.05\nstep_control = "adaptive"\nerror_variables = ["w.wind_x"]\n'
+                    '[record]\nvariables = ["w.wind_x"]\n')
+    proc = windquad("simulate", path)
+    assert proc.returncode == 0, proc.stderr
+    assert f"note: master.stop_time is not set in {path}: the default 10 s is used" in proc.stderr
+    assert "master.step is not set" not in proc.stderr

@@ -164,6 +164,8 @@ def _run(spec):
 
 
 def _run_pooled(spec, pool, Simulation):
+    for n in default_settings(spec):  # (an adaptive run too: it runs to the same default stop time)
+        click.echo(f"note: {n}", err=True)
     if spec.master.step_control == "adaptive":
         from ..errors import ExitReason
         from ..master.adaptive import run_adaptive
@@ -179,8 +181,6 @@ def _run_pooled(spec, pool, Simulation):
         for w in sim.warnings:
             click.echo(f"warning: {w}", err=True)
         for n in sim.notes:  # an optional connection dropped: said, never silent
-            click.echo(f"note: {n}", err=True)
-        for n in default_settings(spec):
             click.echo(f"note: {n}", err=True)
         bar = None
         if (sim.total_steps or 0) >= 200_000:  # a bar on a terminal, a line every 10 % in a log
