@@ -365,3 +365,27 @@ def test_a_resume_reruns_a_series_whose_footer_is_damaged_or_is_another_runs(tmp
     for path in (flipped, swapped):
         table = pq.read_table(path)
         assert set(table.column("run_id").to_pylist()) == {path.stem}
+
+
+def test_a_series_that_cannot_be_read_when_measured_again_runs_again(tmp_path, capfd):
+    """[metrics] changed, so the stored series are measured again: one whose data pages are damaged
+    (its footer whole) cannot be read, and its run runs again (said), not the resume ended by a bare
+    'Corrupt snappy compressed data'."""
+    import pyarrow.parquet as pq
+
+    body = SMALL.replace('[design]', '[metrics]\nt_change = 1.0\n\n[design]')
+    out = tmp_path / "res"
+    first = run_campaign(load_experiment(experiment(tmp_path, body)),
+                         CampaignOptions(out_dir=out, workers=1, progress=False))
+    damaged = sorted((first.directory / "timeseries").glob("*.parquet"))[0]
+    data = bytearray(damaged.read_bytes())
+    for i in range(100, 400):
+        data[i] ^= 0x5A
+    damaged.write_bytes(bytes(data))
+    capfd.readouterr()
+    changed = load_experiment(experiment(tmp_path, body.replace("t_change = 1.0", "t_change = 1.0\ntransient = 1.0")))
+    again = run_campaign(changed, CampaignOptions(out_dir=out, workers=1, progress=False))
+    assert (again.ran, again.skipped) == (1, 3) and again.counts == {"completed": 4}
+    assert damaged.stem in capfd.readouterr().err
+    assert set(pq.read_table(damaged).column("run_id").to_pylist()) == {damaged.stem}
+    assert read_runs(again.directory).rms_pos_error_ss.notna().all()

@@ -392,6 +392,7 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
     from .worker import MEASURED, run_metrics
 
     wanted = asdict(exp.metric_settings)
+    lost = []
     for run in exp.runs:
         entry = journal.get(run.run_id)
         if (entry is None or entry.get("status") not in MEASURED
@@ -400,8 +401,19 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
         series = directory / "timeseries" / f"{run.run_id}.parquet"
         if not series.exists():
             continue
-        entry.update(run_metrics(run.spec, pq.read_table(series), wanted))
+        try:
+            table = pq.read_table(series)
+        except (OSError, ValueError, pa.ArrowException):  # its data damaged (the footer whole): not done
+            lost.append(run.run_id)
+            journal.pop(run.run_id)
+            remove(series, directory)
+            remove(directory / "runs" / f"{run.run_id}.json", directory)
+            continue
+        entry.update(run_metrics(run.spec, table, wanted))
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
+    if lost:
+        print(f"{directory.name}: {len(lost)} finished runs whose series cannot be read to measure them again "
+              f"run again: {', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}", file=sys.stderr)
 
 
 _DONE = object()  # a runner thread's last word
