@@ -209,7 +209,8 @@ def test_run_ids_are_what_they_were():
 
 def test_runs_table_columns_follow_one_typing_rule_on_any_values():
     """column_array's Arrow-inferred fast path gives what its rule says, for any mix of values:
-    bool, int64, float64 (numbers, booleans among numbers), else text (lists and tables as JSON)."""
+    bool, int64 (text past its range), float64 (numbers, booleans among numbers), else text (lists
+    and tables as JSON); an unsigned 64-bit value never stops runs.parquet from being written."""
     import json
     import random
 
@@ -222,12 +223,15 @@ def test_runs_table_columns_follow_one_typing_rule_on_any_values():
         if present and all(isinstance(v, bool) for v in present):
             return pa.array(values, pa.bool_())
         if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
-            return pa.array(values, pa.int64())
+            if all(-2 ** 63 <= v <= 2 ** 63 - 1 for v in present):
+                return pa.array(values, pa.int64())
+            return pa.array([None if v is None else str(v) for v in values])  # exact, never rounded
         if all(isinstance(v, (int, float)) for v in present):
             return pa.array([None if v is None else float(v) for v in values], pa.float64())
         return pa.array([v if v is None or isinstance(v, str) else json.dumps(v, sort_keys=True) for v in values])
 
-    pool = [None, True, False, 0, 1, -5, 2 ** 40, 1.5, float("nan"), float("inf"), "a", "", [1, 2], {"k": 1}, 2.0]
+    pool = [None, True, False, 0, 1, -5, 2 ** 40, 2 ** 63, 2 ** 64 - 1, -2 ** 63, 1.5, float("nan"), float("inf"),
+            "a", "", [1, 2], {"k": 1}, 2.0]
     rng = random.Random(1)
     for _ in range(5000):
         kinds = rng.sample(pool, k=rng.randint(1, 4))

@@ -184,8 +184,9 @@ _INFERRED = (pa.bool_(), pa.int64(), pa.float64(), pa.string())  # what Arrow in
 
 
 def column_array(values: list) -> pa.Array:
-    """One runs.parquet column with one type across runs: bool, int64, float64
-    (numbers, and booleans among numbers), else text (lists and tables as JSON)."""
+    """One runs.parquet column with one type across runs: bool, int64 (text when an integer is
+    past its range: an FMI 3.0 UInt64, exact rather than rounded), float64 (numbers, and booleans
+    among numbers), else text (lists and tables as JSON)."""
     try:  # the common columns in one C pass (10,000 runs x 140 columns: the Python rule took a second)
         inferred = pa.array(values)
     except (pa.ArrowException, OverflowError, TypeError, ValueError):
@@ -196,7 +197,9 @@ def column_array(values: list) -> pa.Array:
     if present and all(isinstance(v, bool) for v in present):
         return pa.array(values, pa.bool_())
     if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
-        return pa.array(values, pa.int64())
+        if all(-(1 << 63) <= v < (1 << 63) for v in present):
+            return pa.array(values, pa.int64())
+        return pa.array([None if v is None else str(v) for v in values], pa.string())
     if all(isinstance(v, (int, float)) for v in present):
         return pa.array([None if v is None else float(v) for v in values], pa.float64())
     return pa.array([v if v is None or isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
