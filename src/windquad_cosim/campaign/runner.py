@@ -367,23 +367,26 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
     return journal
 
 
+def _forget_lost(directory: Path, journal: dict[str, dict], lost: list[str], why: str) -> None:
+    """Finished runs whose series cannot serve are not done: their journal entry and series go,
+    and they run again; said once, with the first few."""
+    for run_id in lost:
+        journal.pop(run_id, None)
+        remove(directory / "timeseries" / f"{run_id}.parquet", directory)
+        remove(directory / "runs" / f"{run_id}.json", directory)
+    if lost:
+        print(f"{directory.name}: {len(lost)} finished runs {why} and run again: "
+              f"{', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}", file=sys.stderr)
+
+
 def _drop_lost_series(directory: Path, journal: dict[str, dict]) -> None:
     """A finished run whose series file is missing or damaged is not done: it runs again."""
     from .worker import MEASURED
 
-    lost = []
-    for run_id, entry in list(journal.items()):
-        if not entry.get("series", entry.get("status") in MEASURED):
-            continue
-        series = directory / "timeseries" / f"{run_id}.parquet"
-        if not parquet_intact(series, entry.get("series_footer")):  # (journals before it: the magic)
-            lost.append(run_id)
-            journal.pop(run_id)
-            remove(series, directory)
-            remove(directory / "runs" / f"{run_id}.json", directory)
-    if lost:
-        print(f"{directory.name}: {len(lost)} finished runs lost or damaged their series and run again: "
-              f"{', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}", file=sys.stderr)
+    lost = [run_id for run_id, entry in journal.items() if entry.get("series", entry.get("status") in MEASURED)
+            and not parquet_intact(directory / "timeseries" / f"{run_id}.parquet",
+                                   entry.get("series_footer"))]  # (journals before it: the magic only)
+    _forget_lost(directory, journal, lost, "lost or damaged their series")
 
 
 def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict]) -> None:
@@ -408,15 +411,10 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
             table = pq.read_table(series)
         except (OSError, ValueError, pa.ArrowException):  # its data damaged (the footer whole): not done
             lost.append(run.run_id)
-            journal.pop(run.run_id)
-            remove(series, directory)
-            remove(directory / "runs" / f"{run.run_id}.json", directory)
             continue
         entry.update(run_metrics(run.spec, table, wanted))
         write_json_atomic(entry, directory / "runs" / f"{run.run_id}.json", indent=None)
-    if lost:
-        print(f"{directory.name}: {len(lost)} finished runs whose series cannot be read to measure them again "
-              f"run again: {', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}", file=sys.stderr)
+    _forget_lost(directory, journal, lost, "whose series cannot be read to measure them again")
 
 
 _DONE = object()  # a runner thread's last word

@@ -34,6 +34,7 @@ import pyarrow as pa
 from ..errors import ExitReason, FmuError, SystemDescriptionError, WorkerStartError
 from ..master.checks import CheckReport, check_report
 from ..master.component import InstancePool, unpack
+from ..master.provenance import PREFIX, RUN_ID_FIELD
 from ..master.system import parse_system
 from ..scratch import make_scratch
 from .metrics import MetricSettings, compute_metrics
@@ -81,24 +82,13 @@ class RunTask:
     fmu_sha256: dict = field(default_factory=dict)  # component -> the sha256 of the FMU the campaign checked
 
 
-def _encoded(meta: dict[str, str]) -> dict[bytes, bytes]:
-    return {k.encode(): str(v).encode() for k, v in meta.items()}
-
-
-def _run_id_meta() -> dict[bytes, bytes]:
-    from ..master.provenance import RUN_ID_FIELD
-    return _encoded(RUN_ID_FIELD)
-
-
-_RUN_ID_META = _run_id_meta()
+_RUN_ID_META = {k.encode(): str(v).encode() for k, v in RUN_ID_FIELD.items()}  # the run_id column's field metadata
 
 
 def campaign_series(table: pa.Table, task: RunTask) -> pa.Table:
     """A run's recording as its timeseries file holds it: a `run_id` column first,
     the recording's units and provenance kept (master/provenance.py), and the run
     id, index and the command line's overrides added to the schema metadata."""
-    from ..master.provenance import PREFIX
-
     meta = {**{k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()},
             PREFIX + "run_id": task.run_id, PREFIX + "index": str(task.index),
             PREFIX + "overrides": json.dumps(task.overrides, sort_keys=True, default=str)}
@@ -297,6 +287,7 @@ def _vm_size(pid: int) -> int:
 
 
 STARTUP_TIMEOUT = 120.0  # s
+WORKER_HEADROOM = 256 << 20  # address space a run needs beyond the started worker to load its FMUs
 START_ATTEMPTS = 2
 START_HINT = ("A script that runs a campaign must do so under `if __name__ == \"__main__\":`: the workers are "
               "spawned Python processes, and each imports the script's main module")
@@ -304,7 +295,6 @@ START_HINT = ("A script that runs a campaign must do so under `if __name__ == \"
 
 def _exit_text(code: int | None) -> str:
     return f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
-WORKER_HEADROOM = 256 << 20  # address space a run needs beyond the started worker to load its FMUs
 
 
 class MemoryLimitTooSmall(RuntimeError):
