@@ -18,24 +18,35 @@ VEHICLE_CAMPAIGNS := vehicle_trim vehicle_line vehicle_sinusoid vehicle_sign_vs_
         controller-benchmark tune-example sensitivity-example bench bench-publish clean
 
 help: ## list the targets
-	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
+	@grep -E '^[a-z%-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-14s %s\n", $$1, $$2}'
+
+# uv installs the venv (seconds where pip takes minutes); it is fetched once into build/tools by the
+# machine's own pip, outside the venv. The venv has no pip: `make extra-NAME` adds an extra.
+UV       := build/tools/bin/uv
+UV_PIP   := VIRTUAL_ENV=$(CURDIR)/$(VENV) $(UV) pip install
+$(UV):
+	@echo "fetching uv (the installer) into build/tools"
+	@$(PYTHON) -m pip install --quiet --disable-pip-version-check --target build/tools uv
 
 # Two stamps: the runtime (what make run-campaign needs) and, over it, the test and lint tools.
-$(VENV)/.runtime: pyproject.toml
-	@test -x $(PY) || { echo "creating the virtual environment $(VENV)"; $(PYTHON) -m venv $(VENV); }
-	@echo "upgrading pip in $(VENV)"
-	@$(PY) -m pip install --quiet --upgrade pip
-	@echo "installing windquad-cosim and its runtime dependencies into $(VENV) (a minute or two the first time)"
-	@# --no-compile: Python compiles what a command imports on first use, not every module of scipy,
-	@# pandas and pyarrow (their test suites included): about 110 MB less venv
-	$(PY) -m pip install --quiet --no-compile -e '.[run]'
+# The runtime also leaves out nbformat, which fmpy requires only for its notebook command (12 MB with
+# jsonschema and jupyter_core); the notebook and dev extras bring it back (nbclient needs it).
+$(VENV)/.runtime: pyproject.toml | $(UV)
+	@test -x $(PY) || { echo "creating the virtual environment $(VENV)"; $(UV) venv --quiet --python "$$(command -v $(PYTHON))" $(VENV); }
+	@echo "installing windquad-cosim and its runtime dependencies into $(VENV)"
+	@mkdir -p build/tools && echo "nbformat; sys_platform == 'never'" > build/tools/runtime-overrides.txt
+	@$(UV_PIP) --override build/tools/runtime-overrides.txt -e '.[run]'
 	@touch $@
 
 $(VENV)/.dev: $(VENV)/.runtime
-	@echo "installing the test, lint and peer tools into $(VENV) (a few minutes the first time)"
-	$(PY) -m pip install --quiet -e '.[dev]'
+	@echo "installing the test, lint and peer tools into $(VENV)"
+	@$(UV_PIP) -e '.[dev]'
 	@$(MAKE) --no-print-directory libtbb
 	@touch $@
+
+extra-%: $(VENV)/.runtime ## add an extra of pyproject.toml to the venv: extra-tune, extra-dask, extra-notebook
+	@echo "installing the $* extra into $(VENV)"
+	@$(UV_PIP) -e '.[$*]'
 
 # ecospy's library links libtbb.so.12 (Debian: libtbb12). Installed when missing and the
 # machine allows it (root with apt-get); never fails: without it the ecos tests skip, saying why.
@@ -98,9 +109,7 @@ run-campaign: fmus ## run the paper reproduction and full-vehicle campaigns and 
 	@$(WQ) reproduce results
 	@echo "open results/reproduction.html"
 
-notebook: venv ## run examples/analysis.ipynb on results/controller_comparison into results/analysis.ipynb
-	@echo "installing the notebook extra (nbclient, ipykernel) into $(VENV)"
-	@$(PY) -m pip install --quiet -e '.[notebook]'
+notebook: venv extra-notebook ## run examples/analysis.ipynb on results/controller_comparison into results/analysis.ipynb
 	@echo "running examples/analysis.ipynb on results/controller_comparison"
 	@WINDQUAD_RESULTS=$(CURDIR)/results/controller_comparison $(PY) -c "import nbclient, nbformat; \
 	nb = nbformat.read('examples/analysis.ipynb', 4); \
@@ -111,10 +120,10 @@ notebook: venv ## run examples/analysis.ipynb on results/controller_comparison i
 controller-benchmark: fmus ## every controller over the paper's scenarios, both plants, 10 Dryden seeds; writes results/controller_benchmark/benchmark.html
 	$(WQ) benchmark experiments/controller_benchmark.toml
 
-tune-example: fmus ## tune the paper controller's gains for the worst case over the robustness envelope (docs/tune.md)
+tune-example: fmus extra-tune ## tune the paper controller's gains for the worst case over the robustness envelope (docs/tune.md)
 	$(WQ) tune experiments/tune_paper_gains.toml
 
-sensitivity-example: fmus ## which of wind, gains, phi and eps drive the tracking error (docs/sensitivity.md)
+sensitivity-example: fmus extra-tune ## which of wind, gains, phi and eps drive the tracking error (docs/sensitivity.md)
 	$(WQ) run-campaign experiments/sensitivity_robustness.toml --no-report
 	$(WQ) sensitivity results/sensitivity_robustness
 	$(WQ) run-campaign experiments/sensitivity_vehicle.toml --no-report
@@ -130,5 +139,5 @@ bench: fmus ## measure the master against plain fmpy and libcosim; writes result
 bench-publish: fmus ## the same, and update the tracked BENCHMARKS.md with the figures
 	$(PY) -m windquad_cosim.bench --out BENCHMARKS.md
 
-clean: ## remove builds (the venv stays)
+clean: ## remove builds and the installer (the venv stays)
 	rm -rf build

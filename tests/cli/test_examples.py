@@ -3,7 +3,8 @@ experiments/controllers.md and of every `--help`, in the order a reader meets th
 copy of the project, after the quick start's `make run-campaign`. Placeholders are written
 <RUN_ID>, <RUN_A>, <RUN_B> (a run id of the campaign the command names) and <COMMAND>; $EDITOR is
 the reader's editor (here: one that changes nothing). `make test` itself is the one example not run
-here (it is what runs this test)."""
+here (it is what runs this test), and `make extra-NAME` is dry-run (it would install into the
+suite's own venv)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ ROOT = project_root()
 VENV_BIN = Path(sys.executable).parent
 COMMAND = re.compile(r"^(\.venv/bin/\S+|windquad|make|cp|\$EDITOR)\b")
 NOT_RUN = ("make test",)  # this test runs inside it
+# `make extra-NAME` installs into the venv, which the scratch copy shares with the suite: dry-run
+# (make -n), so that the target and its recipe are checked and nothing is installed
+INSTALLS = re.compile(r"^make (extra-\w+)")
 # studies that have their own make target and take minutes each (the full controller benchmark, a
 # tuning, a Saltelli campaign and its indices, a remote Dask scheduler): parsed as printed, every
 # option and argument checked by the command line itself, not run here; their own tests run them small
@@ -136,6 +140,9 @@ def test_every_example_runs_as_printed(tmp_path, built_fmus):
             proc = subprocess.run([sys.executable, "-c", code], cwd=project, env=env, capture_output=True, text=True)
         elif LONG.search(code):
             proc = _parsed(code, project)
+        elif INSTALLS.match(code):
+            proc = subprocess.run(["make", "-n", INSTALLS.match(code).group(1)], cwd=project, env=env,
+                                  capture_output=True, text=True)
         else:
             code = _placeholders(code, project)
             proc = subprocess.run(["bash", "-c", code], cwd=project, env=env, capture_output=True, text=True)

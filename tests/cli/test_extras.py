@@ -6,6 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from windquad_cosim.paths import project_root
 
 ROOT = project_root()
@@ -31,10 +33,11 @@ def test_simulate_runs_without_the_study_extra(built_fmus, tmp_path):
     assert "tracking error: final" in proc.stdout and out.is_file()
 
 
+@pytest.mark.slow
 def test_a_command_that_needs_the_study_extra_names_it(built_fmus, tmp_path):
     folder = tmp_path / "r"
     proc = _windquad_without_study("run-campaign", "experiments/straight_line.toml", "--set", "master.stop_time=1",
                                    "--out-dir", str(folder), "--workers", "1")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
-    assert "from the 'study' extra, which is not installed: pip install 'windquad-cosim[study]'" in proc.stderr
+    assert "from the 'study' extra, which is not installed: `make extra-study` in the repository" in proc.stderr

@@ -664,7 +664,8 @@ def _dask_client(options: CampaignOptions):
         import dask
         from distributed import Client, LocalCluster
     except ImportError as exc:
-        raise CampaignError(f"--executor dask needs Dask: pip install 'windquad-cosim[dask]' ({exc})") from None
+        raise CampaignError(f"--executor dask needs Dask: `make extra-dask` in the repository, "
+                            f"or pip install 'windquad-cosim[dask]' ({exc})") from None
 
     # workers must be allowed to start the supervised child processes
     with dask.config.set({"distributed.worker.daemon": False}):

@@ -56,7 +56,8 @@ class WindquadGroup(click.Group):
                 raise
             raise click.ClickException(
                 f"windquad {ctx.invoked_subcommand} needs {exc.name}, from the '{extra}' extra, which is not "
-                f"installed: pip install 'windquad-cosim[{extra}]' (make run-campaign installs it)") from None
+                f"installed: `make extra-{extra}` in the repository (or pip install "
+                f"'windquad-cosim[{extra}]')") from None
         except OSError as exc:  # an output that cannot be written, a full disk, a file that vanished
             raise PackageError(WindquadError(file_system_message(exc))) from exc
         except KeyboardInterrupt:  # Ctrl-C: the help's 130 (click's own would be "Aborted!" and 1)

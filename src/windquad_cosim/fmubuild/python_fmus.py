@@ -52,7 +52,8 @@ def build_python_fmu(script: Path, out_dir: Path, force: bool = False) -> Path:
     if not force and _up_to_date(target, script):
         return target
     if importlib.util.find_spec("pythonfmu") is None:
-        raise BuildError(f"{script.name}: pythonfmu is not installed (pip install -e '.[dev]')")
+        raise BuildError(f"{script.name}: pythonfmu is not installed "
+                         "(`make venv` in the repository, or pip install 'windquad-cosim[python]')")
     target.parent.mkdir(parents=True, exist_ok=True)
     partial = target.with_name(f".{script.stem}.{os.getpid()}.partial.fmu")  # pythonfmu wants ".fmu"
     cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "--dest", str(partial.resolve())]
@@ -82,8 +83,8 @@ def pythonfmu_version() -> str:
     try:
         return version("pythonfmu")
     except PackageNotFoundError:
-        raise BuildError("pythonfmu is not installed (pip install -e '.[dev]'): a Python source cannot be "
-                         "built into an FMU") from None
+        raise BuildError("pythonfmu is not installed (`make venv` in the repository, or pip install "
+                         "'windquad-cosim[python]'): a Python source cannot be built into an FMU") from None
 
 
 def source_key(source: bytes) -> str:
