@@ -13,6 +13,11 @@ CAMPAIGNS := paper_straight_line paper_sinusoid paper_baselines paper_sign_vs_ta
 VEHICLE_CAMPAIGNS := vehicle_trim vehicle_line vehicle_sinusoid vehicle_sign_vs_tanh vehicle_envelope \
                      vehicle_controller_comparison controller_comparison
 
+# Every command and worker process imports numpy, pyarrow, pandas and matplotlib: with
+# PYTHONDONTWRITEBYTECODE set (as some shells and images do), each would compile them again, seconds
+# per process. The venv is the project's own, so its bytecode is cached in it.
+unexport PYTHONDONTWRITEBYTECODE
+
 .DEFAULT_GOAL := help
 .PHONY: help venv venv-dev libtbb fmus kernel test test-fast lint docs run-campaign notebook accuracy \
         controller-benchmark tune-example sensitivity-example bench bench-publish clean
@@ -27,15 +32,19 @@ UV_PIP   := VIRTUAL_ENV=$(CURDIR)/$(VENV) $(UV) pip install
 $(UV):
 	@echo "fetching uv (the installer) into build/tools"
 	@$(PYTHON) -m pip install --quiet --disable-pip-version-check --target build/tools uv
+	@printf '%s\n' "cmake; sys_platform == 'never'" > build/tools/no-cmake.txt
+	@printf '%s\n' "nbformat; sys_platform == 'never'" > build/tools/no-nbformat.txt
+LEAN := --override build/tools/no-cmake.txt --override build/tools/no-nbformat.txt
 
 # Two stamps: the runtime (what make run-campaign needs) and, over it, the test and lint tools.
-# The runtime also leaves out nbformat, which fmpy requires only for its notebook command (12 MB with
-# jsonschema and jupyter_core); the notebook and dev extras bring it back (nbclient needs it).
+# The runtime leaves out two of fmpy's requirements that serve only fmpy commands windquad never runs:
+# cmake (89 MB; compiling a source FMU's binary: fmubuild compiles with the C compiler) and nbformat
+# (12 MB with jsonschema and jupyter_core; writing a simulation as a notebook). The dev extra brings
+# them back (a test rebuilds FMUs with fmpy's cmake builder; nbclient needs nbformat).
 $(VENV)/.runtime: pyproject.toml | $(UV)
 	@test -x $(PY) || { echo "creating the virtual environment $(VENV)"; $(UV) venv --quiet --python "$$(command -v $(PYTHON))" $(VENV); }
 	@echo "installing windquad-cosim and its runtime dependencies into $(VENV)"
-	@mkdir -p build/tools && echo "nbformat; sys_platform == 'never'" > build/tools/runtime-overrides.txt
-	@$(UV_PIP) --override build/tools/runtime-overrides.txt -e '.[run]'
+	@$(UV_PIP) $(LEAN) -e '.[run]'
 	@touch $@
 
 $(VENV)/.dev: $(VENV)/.runtime
@@ -44,9 +53,10 @@ $(VENV)/.dev: $(VENV)/.runtime
 	@$(MAKE) --no-print-directory libtbb
 	@touch $@
 
+# an extra keeps the runtime lean, but for nbformat, which the notebook extra needs (nbclient)
 extra-%: $(VENV)/.runtime ## add an extra of pyproject.toml to the venv: extra-tune, extra-dask, extra-notebook
 	@echo "installing the $* extra into $(VENV)"
-	@$(UV_PIP) -e '.[$*]'
+	@$(UV_PIP) $(if $(filter notebook,$*),--override build/tools/no-cmake.txt,$(LEAN)) -e '.[$*]'
 
 # ecospy's library links libtbb.so.12 (Debian: libtbb12). Installed when missing and the
 # machine allows it (root with apt-get); never fails: without it the ecos tests skip, saying why.
