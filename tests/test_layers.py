@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import grimp
+import pytest
 
 from windquad_cosim.paths import project_root
 
@@ -55,6 +56,7 @@ def test_ruff_lint_passes():
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_every_function_is_under_100_lines():
     import ast
 

@@ -174,6 +174,7 @@ def test_fmu_dir_variable_overrides_the_build_dir_and_needs_no_project(clean, mo
     assert fmu_build_dir() == clean.resolve() / "proj" / "build" / "fmus"
 
 
+@pytest.mark.slow
 def test_importing_every_module_needs_no_project(tmp_path):
     """Resolution is lazy: with a wrong WINDQUAD_PROJECT every module still imports."""
     code = ("import importlib, pkgutil, windquad_cosim\n"

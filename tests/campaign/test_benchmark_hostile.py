@@ -25,6 +25,7 @@ def test_a_controller_given_twice_is_refused_before_any_run_naming_both(tmp_path
     assert not any(tmp_path.iterdir())  # nothing ran
 
 
+@pytest.mark.slow
 def test_two_controllers_of_one_name_from_different_files_are_refused(tmp_path):
     copy = shutil.copy(built_fmu("controller_pid"), tmp_path / "controller_pid.fmu")
     out = windquad("benchmark", BENCHMARK, "--short", "--out-dir", tmp_path / "out", "--controller", copy,
@@ -62,6 +63,7 @@ def test_a_plant_that_is_no_path_is_refused_naming_it(tmp_path):
         read_benchmark(path)
 
 
+@pytest.mark.slow
 def test_a_short_form_without_stop_time_writes_its_report_saying_the_experiments_stop_time(tmp_path):
     path = bench(tmp_path, '[short]\nseeds = 1\n[[scenario]]\nname = "a"\n[scenario.set]\n'
                            '"master.stop_time" = 0.5\n')

@@ -13,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import pytest
 
 from tests.support.cli_run import windquad
 from windquad_cosim.campaign.experiment import load_experiment
@@ -71,6 +72,7 @@ def test_two_sources_of_one_name_in_different_folders_do_not_collide_in_one_proc
     assert again_a == first_a           # and a its own after b
 
 
+@pytest.mark.slow
 def test_simulate_runs_a_copy_of_the_template_and_an_edit_changes_the_next_result(tmp_path):
     source = _copy(tmp_path / "some" / "dir" / "my_ctrl.py")
     out = tmp_path / "run.parquet"

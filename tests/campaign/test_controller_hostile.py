@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import shutil
 
+import pytest
+
 from tests.support.cli_run import windquad
 from windquad_cosim.paths import built_fmu, project_root
 
@@ -23,6 +25,7 @@ def test_a_controller_that_is_a_folder_is_refused_as_a_folder_not_as_missing(tmp
     assert out.returncode == 2 and f"--controller {tmp_path}: a folder; expected @fmus/NAME" in out.stderr
 
 
+@pytest.mark.slow
 def test_an_empty_python_source_says_it_has_no_fmi2slave_class_naming_the_file_in_one_line(tmp_path):
     empty = tmp_path / "empty.py"
     empty.write_text("")
@@ -48,6 +51,7 @@ def test_a_source_that_raises_on_import_shows_its_own_frame_and_error_only(tmp_p
     assert f'File "{boom}", line 1' in out.stderr and "RuntimeError: no gains" in out.stderr
 
 
+@pytest.mark.slow
 def test_a_controller_fmu_on_a_path_with_spaces_and_non_ascii_letters_flies(tmp_path):
     folder = tmp_path / "mes contrôleurs ü"
     folder.mkdir()

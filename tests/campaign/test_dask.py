@@ -78,6 +78,7 @@ def test_a_batch_keeps_the_schedulers_share_small():
     assert batch_size(10, 2) == 2 and batch_size(100_000, 200) == 32 and batch_size(1, 400) == 1
 
 
+@pytest.mark.slow
 def test_a_real_cluster_gives_the_local_runs_and_loses_none_to_a_killed_worker(tmp_path, cluster):
     address, workers = cluster
     exp = load_experiment(experiment(tmp_path, 6, 2.0))

@@ -71,6 +71,7 @@ def _campaign(tmp_path, controller) -> tuple[list[dict], str]:
     return pq.read_table(result.directory / "runs.parquet").to_pylist(), md.read_text()
 
 
+@pytest.mark.slow
 def test_the_nominal_controller_gets_nan_wind_estimate_metrics_with_the_reason_in_runs_parquet_and_report(tmp_path):
     rows, report = _campaign(tmp_path, controller_setting("@fmus/controller_nominal"))
     row = rows[0]
@@ -82,6 +83,7 @@ def test_the_nominal_controller_gets_nan_wind_estimate_metrics_with_the_reason_i
     assert "no controller.w_hat_x, controller.w_hat_y recorded" in report
 
 
+@pytest.mark.slow
 def test_a_controller_whose_estimate_stays_at_zero_gets_nan_wind_estimate_metrics_with_the_reason(tmp_path):
     # the template with no adaptation: its w_hat outputs stay 0 all run
     text = (python_fmus_dir() / "controller_py.py").read_text().replace('("Lambda", 0.5,', '("Lambda", 0.0,')
@@ -105,6 +107,7 @@ def test_a_run_that_ends_inside_the_transient_says_so_for_the_after_transient_me
     assert clause.startswith("the run ends before the transient (5 s, [metrics] transient) is over")
 
 
+@pytest.mark.slow
 def test_run_campaign_says_why_a_shown_metric_is_nan(tmp_path):
     from tests.support.cli_run import windquad
 
@@ -115,6 +118,7 @@ def test_run_campaign_says_why_a_shown_metric_is_nan(tmp_path):
            "controller does not have)" in out.stdout
 
 
+@pytest.mark.slow
 def test_following_the_templates_note_on_optional_outputs_gives_a_controller_without_an_estimate(tmp_path):
     text = (python_fmus_dir() / "controller_py.py").read_text()
     head = text[:text.index("It fills the controller role")]

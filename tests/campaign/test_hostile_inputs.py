@@ -52,6 +52,7 @@ def campaign(tmp_path: Path, out: str = "res", **kw) -> Path:
 
 # -- results are never overwritten or deleted beyond what is promised ---------------------
 
+@pytest.mark.slow
 def test_rerun_never_writes_into_what_the_campaign_wrote(tmp_path):
     folder = campaign(tmp_path)
     runs = pd.read_parquet(folder / "runs.parquet")
@@ -66,6 +67,7 @@ def test_rerun_never_writes_into_what_the_campaign_wrote(tmp_path):
     assert rerun(folder, a).out.parent == folder / "reruns"   # the default place is allowed
 
 
+@pytest.mark.slow
 def test_fresh_keeps_reruns_and_refuses_a_folder_that_is_no_campaigns(tmp_path):
     folder = campaign(tmp_path)
     rerun(folder, str(pd.read_parquet(folder / "runs.parquet").run_id[0]))
@@ -107,6 +109,7 @@ def test_no_folder_is_made_through_a_link_out_of_the_results(tmp_path):
     assert list(outside.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_finished_run_whose_series_is_lost_or_damaged_runs_again(tmp_path):
     folder = campaign(tmp_path)
     files = sorted((folder / "timeseries").glob("*.parquet"))
@@ -197,6 +200,7 @@ def test_a_memory_limit_too_small_to_start_says_so(tmp_path):
     assert "below what a worker needs" in runs.message[0] and "not a readable FMU" not in runs.message[0]
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_simulate_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "x.parquet"
     proc = subprocess.Popen([sys.executable, "-m", "windquad_cosim", "simulate", str(STRAIGHT), "--step", "0.0001",
@@ -211,6 +215,7 @@ def test_ctrl_c_on_simulate_exits_130_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_our_own_ssp_annotation_is_read_whole(tmp_path):
     ssp = tmp_path / "line.ssp"
     assert windquad("export-ssp", STRAIGHT, "-o", ssp).returncode == 0

@@ -50,6 +50,7 @@ def files(directory: Path) -> list[Path]:
     return [p for p in directory.rglob("*") if p.is_file()]
 
 
+@pytest.mark.slow
 def test_a_metrics_only_campaign_writes_no_series_and_a_few_journal_files_and_resumes(tmp_path, ishigami_fmu):
     runs = LINES_PER_FILE + 500
     options = CampaignOptions(out_dir=tmp_path / "res", workers=2, progress=False)
@@ -84,6 +85,7 @@ def test_changed_metrics_of_a_metrics_only_campaign_run_the_runs_again(tmp_path,
     assert all(r["max(f.y)"] == pytest.approx(r["final(f.y)"], abs=1e-12) for r in rows)
 
 
+@pytest.mark.slow
 def test_a_metrics_only_run_is_rerun_from_its_journal_line_and_the_manifest(tmp_path, ishigami_fmu):
     result = run_campaign(load_experiment(experiment(tmp_path, ishigami_fmu, 3)),
                           CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False))
@@ -109,6 +111,7 @@ def test_runs_parquet_written_in_slices_equals_the_table_of_one_pass(tmp_path, i
     pd.testing.assert_frame_equal(sliced.to_pandas(), whole.to_pandas())  # (NaN equal to NaN)
 
 
+@pytest.mark.slow
 def test_a_resume_with_nothing_to_do_leaves_an_up_to_date_runs_table_alone_and_a_changed_one_is_written(
         tmp_path, ishigami_fmu):
     options = CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False)

@@ -39,6 +39,7 @@ def rewrite(journal: Path, entries: list, raw_first: bytes | None = None) -> Non
 
 @pytest.mark.parametrize("damage", ["not utf-8", "run_id a number", "status missing", "metric text",
                                     "metric a table"])
+@pytest.mark.slow
 def test_a_damaged_journal_line_is_no_finished_run_and_that_run_runs_again(tmp_path, ishigami_fmu, damage):
     first = campaign(tmp_path, ishigami_fmu)
     journal, entries = lines(first.directory)

@@ -32,6 +32,7 @@ def _options(tmp_path: Path, workers: int = 2) -> CampaignOptions:
     return CampaignOptions(out_dir=tmp_path / "results", workers=workers, progress=False)
 
 
+@pytest.mark.slow
 def test_the_pid_on_the_paper_sinusoid_drops_the_sliding_sweep_and_flies_each_wind_once(tmp_path):
     exp = load_experiment(SINUSOID, SHORT, controller_setting("@fmus/controller_pid"))
     rep = exp.controller

@@ -70,6 +70,7 @@ def _parameter_columns(runs: pd.DataFrame) -> list[str]:
             if c not in BOOKKEEPING and c not in METRIC_NAMES + ESTIMATE_NAMES and c != "overrides"]
 
 
+@pytest.mark.slow
 def test_two_campaigns_with_different_sets_join_on_their_parameter_columns_without_nan(campaigns):
     a, b = (pd.read_parquet(campaigns[k] / "runs.parquet") for k in (1.5, 2.0))
     params = _parameter_columns(a)
@@ -89,6 +90,7 @@ def test_two_campaigns_with_different_sets_join_on_their_parameter_columns_witho
     assert len(joined) == 2 and set(joined["controller.K_s_x"]) == {0.0, 2.0}
 
 
+@pytest.mark.slow
 def test_rerun_reproduces_a_stored_run_bit_for_bit(campaigns, tmp_path):
     directory = campaigns[1.5]
     run_id = pd.read_parquet(directory / "runs.parquet").sort_values("index").run_id.iloc[1]

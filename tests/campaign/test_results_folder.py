@@ -44,6 +44,7 @@ def folder(campaign, tmp_path) -> Path:
     return copy_of(campaign, tmp_path)
 
 
+@pytest.mark.slow
 def test_the_results_folder_serves_a_runs_series_only_when_it_is_that_runs(folder):
     rf = ResultsFolder.open(folder)
     ids = rf.run_ids()
@@ -155,6 +156,7 @@ def test_a_journal_metric_edited_by_hand_is_measured_again_on_resume_and_said(ca
     assert "measured again" not in capsys.readouterr().err  # sealed again: nothing to say the second time
 
 
+@pytest.mark.slow
 def test_a_byte_changed_in_a_series_data_is_never_served_and_a_verified_resume_runs_it_again(campaign, tmp_path,
                                                                                             capsys):
     folder = copy_of(campaign, tmp_path / "results")

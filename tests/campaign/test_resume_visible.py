@@ -36,6 +36,7 @@ def options(tmp_path: Path, **kw) -> CampaignOptions:
     return CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False, **kw)
 
 
+@pytest.mark.slow
 def test_a_plan_marks_each_run_done_or_to_run_and_finds_the_stale_ones(tmp_path):
     first = load_experiment(experiment(tmp_path, [0.0, 1.0]))
     assert set(plan_of(first, tmp_path / "res").states.values()) == {TO_RUN}
@@ -51,6 +52,7 @@ def test_a_plan_marks_each_run_done_or_to_run_and_finds_the_stale_ones(tmp_path)
     assert set(fresh.states.values()) == {TO_RUN} and len(fresh.stale) == 2
 
 
+@pytest.mark.slow
 def test_a_run_that_did_not_complete_is_failed_in_the_plan_and_to_run_with_retry_failed(tmp_path):
     exp = load_experiment(experiment(tmp_path, [0.0, 1.0]))
     result = run_campaign(exp, options(tmp_path))
@@ -61,6 +63,7 @@ def test_a_run_that_did_not_complete_is_failed_in_the_plan_and_to_run_with_retry
     assert plan_of(exp, tmp_path / "res", retry_failed=True).states[exp.runs[1].run_id] == TO_RUN
 
 
+@pytest.mark.slow
 def test_fresh_moves_every_finished_run_to_stale_says_how_many_and_deletes_none(tmp_path, capsys):
     exp = load_experiment(experiment(tmp_path, [0.0, 1.0, 2.0]))
     folder = run_campaign(exp, options(tmp_path)).directory
@@ -76,6 +79,7 @@ def test_fresh_moves_every_finished_run_to_stale_says_how_many_and_deletes_none(
     assert len(manifest["invocations"]) == 2  # the history is kept across --fresh
 
 
+@pytest.mark.slow
 def test_an_interrupted_invocation_is_marked_in_the_manifest_and_a_finished_one_too(tmp_path):
     exp = load_experiment(experiment(tmp_path, [0.0, 1.0, 2.0]))
 

@@ -61,6 +61,7 @@ def read_runs(directory: Path) -> pd.DataFrame:
     return pd.read_parquet(directory / "runs.parquet").sort_values("index").reset_index(drop=True)
 
 
+@pytest.mark.slow
 def test_dry_run_lists_runs_without_running(tmp_path):
     path = experiment(tmp_path, SMALL)
     out = subprocess.run([sys.executable, "-m", "windquad_cosim", "run-campaign", str(path), "--dry-run",
@@ -70,6 +71,7 @@ def test_dry_run_lists_runs_without_running(tmp_path):
     assert not (tmp_path / "res").exists()
 
 
+@pytest.mark.slow
 def test_local_campaign_outputs_and_resume(tmp_path):
     exp = load_experiment(experiment(tmp_path, SMALL))
     assert len({r.run_id for r in exp.runs}) == 4
@@ -141,6 +143,7 @@ def faulty_fmu() -> Path:
     return build_fmu(REPO_ROOT / "tests" / "fmus" / "faulty", "2.0", REPO_ROOT / "build" / "test-fmus").resolve()
 
 
+@pytest.mark.slow
 def test_segfault_and_hang_are_isolated(tmp_path, faulty_fmu):
     path = tmp_path / "faulty.toml"
     path.write_text(f"""
@@ -172,6 +175,7 @@ method = "zip"
     assert set(series.run_id.astype(str)) == set(runs.run_id[runs.status == "completed"])
 
 
+@pytest.mark.slow
 def test_killed_campaign_loses_nothing_and_resumes(tmp_path):
     body = """
 [campaign]
@@ -277,6 +281,7 @@ def test_set_on_a_swept_key_is_refused(tmp_path):
     assert "--set controller.K_s_y: the design varies controller.K_s_y" in text  # a linked key
 
 
+@pytest.mark.slow
 def test_metrics_settings_are_honoured_and_refreshed_on_resume(tmp_path):
     body = SMALL.replace('[design]', '[metrics]\nt_change = 1.0\nsettle_tol = 5.0\n\n[design]')
     exp = load_experiment(experiment(tmp_path, body))
@@ -293,6 +298,7 @@ def test_metrics_settings_are_honoured_and_refreshed_on_resume(tmp_path):
     assert (refreshed.rms_pos_error == first.rms_pos_error).all()
 
 
+@pytest.mark.slow
 def test_runs_of_another_version_are_kept_aside_not_deleted(tmp_path):
     out = tmp_path / "res"
     run_campaign(load_experiment(experiment(tmp_path, SMALL)), CampaignOptions(out_dir=out, workers=1, progress=False))
@@ -319,6 +325,7 @@ def test_malformed_designs_are_refused_clearly(tmp_path, body, expected):
     assert expected in str(info.value)
 
 
+@pytest.mark.slow
 def test_a_campaign_swapping_fmus_keeps_one_schema(tmp_path):
     """The nominal controller has no wind estimate: its runs still carry the
     optional columns (NaN), so reading the dataset loses nothing, whichever file comes first."""
@@ -338,6 +345,7 @@ def test_a_campaign_swapping_fmus_keeps_one_schema(tmp_path):
     assert by_run.get_group(nominal)["controller.w_hat_x"].isna().all()
 
 
+@pytest.mark.slow
 def test_a_resume_reruns_a_series_whose_footer_is_damaged_or_is_another_runs(tmp_path):
     """A finished run counts as done only when its own series can be read: a byte flipped in the
     footer (the magic and the footer length intact) and another run's valid file in its place are
@@ -367,6 +375,7 @@ def test_a_resume_reruns_a_series_whose_footer_is_damaged_or_is_another_runs(tmp
         assert set(table.column("run_id").to_pylist()) == {path.stem}
 
 
+@pytest.mark.slow
 def test_a_series_that_cannot_be_read_when_measured_again_runs_again(tmp_path, capfd):
     """[metrics] changed, so the stored series are measured again: one whose data pages are damaged
     (its footer whole) cannot be read, and its run runs again (said), not the resume ended by a bare

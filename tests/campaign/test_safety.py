@@ -65,6 +65,7 @@ method = "zip"
 
 # -- campaign names and deletes ------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["../victim", "/tmp/victim", "a/b", "..", ".", "", "x" * 200, "a b"])
 def test_campaign_name_that_leaves_the_results_folder_is_refused(tmp_path, faulty_fmu, name):
     victim = tmp_path / "victim"
@@ -81,6 +82,7 @@ def test_plain_names_pass():
         assert check_name(name) == name
 
 
+@pytest.mark.slow
 def test_fresh_deletes_a_link_never_what_it_points_to(tmp_path, faulty_fmu):
     exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
     out = tmp_path / "res"
@@ -106,6 +108,7 @@ def test_remove_refuses_a_target_outside_the_folder(tmp_path):
 
 # -- the lock ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_second_process_on_a_folder_in_use_is_refused_and_destroys_nothing(tmp_path, faulty_fmu):
     exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
     out = tmp_path / "res"
@@ -150,6 +153,7 @@ def test_bad_campaign_options_are_refused_before_anything_is_touched(tmp_path, f
     assert not (tmp_path / "res").exists()
 
 
+@pytest.mark.slow
 def test_a_scheduler_that_does_not_answer_fails_within_seconds(tmp_path, faulty_fmu):
     pytest.importorskip("distributed")
     exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
@@ -160,6 +164,7 @@ def test_a_scheduler_that_does_not_answer_fails_within_seconds(tmp_path, faulty_
     assert time.monotonic() - t0 < 20
 
 
+@pytest.mark.slow
 def test_workers_are_capped_at_the_number_of_runs(tmp_path, faulty_fmu):
     exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
     seen = []
@@ -168,6 +173,7 @@ def test_workers_are_capped_at_the_number_of_runs(tmp_path, faulty_fmu):
     assert seen and max(seen) <= 3
 
 
+@pytest.mark.slow
 def test_a_leaking_fmu_is_stopped_at_the_memory_limit(tmp_path, faulty_fmu):
     path = faulty_experiment(tmp_path, faulty_fmu, stop=1.0, design="""
         [design]
@@ -250,6 +256,7 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
+@pytest.mark.slow
 def test_workers_die_with_their_killed_parent(tmp_path, faulty_fmu):
     path = faulty_experiment(tmp_path, faulty_fmu, design="""
         [design]
@@ -334,6 +341,7 @@ def test_main_process_killed_ten_times_loses_and_duplicates_nothing(tmp_path, fa
     assert list(scratch.iterdir()) == [], "scratch folders were left behind"
 
 
+@pytest.mark.slow
 def test_a_diverged_run_has_no_plausible_metrics(tmp_path):
     path = tmp_path / "diverge.toml"
     path.write_text(f'extends = "{REPO_ROOT / "experiments" / "straight_line.toml"}"\n'

@@ -91,6 +91,7 @@ def test_saltelli_indices_of_the_ishigami_fmu_are_within_five_hundredths_of_the_
     assert (directory / "report_files" / "sensitivity.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_a_small_saltelli_campaign_gives_salibs_indices_of_the_function_itself(tmp_path, ishigami_fmu):
     from SALib.analyze import sobol
 
@@ -109,6 +110,7 @@ def test_a_small_saltelli_campaign_gives_salibs_indices_of_the_function_itself(t
     assert "S2" not in table.column_names
 
 
+@pytest.mark.slow
 def test_a_morris_campaign_gives_salibs_elementary_effects_of_the_function_itself(tmp_path, ishigami_fmu):
     from SALib.analyze import morris
 

@@ -33,6 +33,7 @@ def copy(campaign: Path, tmp_path: Path) -> Path:
     return Path(shutil.copytree(campaign, tmp_path / "ish"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("column", ["status", "run_id", "f.x1"])
 def test_a_metric_option_naming_a_column_that_is_no_metric_is_refused_listing_the_metrics(campaign, column):
     out = windquad("sensitivity", campaign, "--metric", column, "--metric", column, "--no-report")

@@ -97,6 +97,7 @@ def test_tune_of_two_gains_is_no_worse_than_the_defaults_writes_best_toml_and_re
     assert "## Tuning" in (directory / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_trial_left_running_by_a_killed_invocation_is_run_again_and_the_total_stays_exact(tmp_path):
     path = experiment(tmp_path, TWO_GAINS.replace("trials = 3", "trials = 2"))
     options = CampaignOptions(out_dir=tmp_path / "res", workers=2, progress=False)
@@ -115,6 +116,7 @@ def test_a_trial_left_running_by_a_killed_invocation_is_run_again_and_the_total_
     assert pq.read_metadata(directory / "runs.parquet").num_rows == 2
 
 
+@pytest.mark.slow
 def test_several_objectives_give_a_pareto_set_of_settings_files(tmp_path):
     table = """objective = ["rms_pos_error", "rms_tau_psi"]
 trials = 4

@@ -130,6 +130,7 @@ def test_reused_instances_resize_their_array_ports(tmp_path):
     assert [t[f"m.y[{n - 1}]"].to_pylist()[-1] for t, n in zip(rows, (2, 4, 3))] == [20.0, 40.0, 30.0]
 
 
+@pytest.mark.slow
 def test_workers_that_cannot_start_stop_the_campaign_with_the_reason(tmp_path):
     path = _experiment(tmp_path)
     head = textwrap.dedent(f"""
@@ -208,6 +209,7 @@ def test_an_fmu_changed_between_runs_of_one_worker_fails_the_later_runs(tmp_path
     assert all("changed after the campaign checked it" in r["message"] for r in later)
 
 
+@pytest.mark.slow
 def test_a_campaign_that_ends_leaves_another_campaigns_workers_running(tmp_path):
     """Two campaigns in one process (two threads of a script): the one that ends first stops its
     own worker processes only; it killed the other's, whose run in flight was recorded `crashed`

@@ -60,11 +60,13 @@ def timed_out(tmp_path_factory, faulty_fmu) -> Path:
     return tmp / "results" / "hangs"
 
 
+@pytest.mark.slow
 def test_run_campaign_exits_1_when_every_run_timed_out(timed_out):
     statuses = pq.read_table(timed_out / "runs.parquet").column("status").to_pylist()
     assert statuses == ["timeout", "timeout"]
 
 
+@pytest.mark.slow
 def test_rerun_of_a_run_that_timed_out_stops_at_the_campaigns_run_timeout(timed_out, tmp_path):
     rid = pq.read_table(timed_out / "runs.parquet").column("run_id")[0].as_py()
     t = time.monotonic()
@@ -90,6 +92,7 @@ def test_simulate_stops_at_its_timeout(tmp_path, faulty_fmu):
     assert time.monotonic() - t < 60
 
 
+@pytest.mark.slow
 def test_adaptive_stepping_at_its_minimum_step_warns_and_records_it_per_run(tmp_path, built_fmus):
     sets = {"master.stop_time": 0.0002, "master.step": 0.0002, "record.interval": 0.0002,
             "master.step_control": "adaptive", "master.tolerance": 1e-300}
@@ -112,6 +115,7 @@ def _scratch(tmp: Path, pid: int) -> list[Path]:
     return sorted(tmp.glob(f"windquad-{pid}-*"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 @pytest.mark.parametrize("command", ["simulate", "rerun", "run-campaign"])
 def test_a_signalled_command_removes_its_scratch_folders(tmp_path, faulty_fmu, timed_out, command, how):
@@ -138,6 +142,7 @@ def test_a_signalled_command_removes_its_scratch_folders(tmp_path, faulty_fmu, t
     assert list(scratch.iterdir()) == [], list(scratch.iterdir())
 
 
+@pytest.mark.slow
 def test_a_worker_whose_fmu_closes_every_descriptor_prints_no_traceback_and_its_run_is_crashed(tmp_path,
                                                                                                faulty_fmu):
     path = hanging_experiment(tmp_path, faulty_fmu, name="fds").read_text().replace("mode = 2", "mode = 5")

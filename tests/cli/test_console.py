@@ -27,6 +27,7 @@ def experiment(tmp_path: Path, name: str, gains: list[float]) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_run_campaign_prints_a_line_per_campaign_and_the_table_only_with_v(tmp_path, built_fmus):
     a, b = experiment(tmp_path, "first", [0.0, 1.0]), experiment(tmp_path, "second", [0.0, 1.0, 2.0])
     code, out, _ = windquad("run-campaign", a, b, "-o", tmp_path / "res", "-j", 1, "--no-report")

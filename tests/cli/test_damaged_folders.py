@@ -95,6 +95,7 @@ def _params():
             yield pytest.param(damage, command, marks=marks, id=f"{damage}-{command.replace(' ', '')}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage,command", list(_params()))
 def test_every_command_on_a_damaged_folder_says_error_and_serves_nothing_damaged(campaign, ids, tmp_path,
                                                                                  damage, command):
@@ -153,6 +154,7 @@ def test_a_read_only_results_folder_is_an_error_line_for_the_commands_that_write
     assert result.exit_code != 0, result.output
 
 
+@pytest.mark.slow
 def test_commands_that_only_read_work_on_a_read_only_folder(campaign, ids, tmp_path):
     d = dmg.copy_of(campaign, tmp_path)
     with dmg.read_only(d):

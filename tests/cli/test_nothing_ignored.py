@@ -33,6 +33,7 @@ def campaign(tmp_path_factory, built_fmus) -> Path:
     return run_small_campaign(tmp_path_factory.mktemp("ignored"))
 
 
+@pytest.mark.slow
 def test_an_error_estimate_asked_of_an_adaptive_run_is_answered_with_a_note(built_fmus):
     done = windquad("simulate", LINE, "--stop-time", "0.5", "--set", "master.step_control=\"adaptive\"",
                     "--error-estimate")
@@ -40,6 +41,7 @@ def test_an_error_estimate_asked_of_an_adaptive_run_is_answered_with_a_note(buil
     assert "warning: error estimate: an adaptive run has no error estimate" in done.stderr
 
 
+@pytest.mark.slow
 def test_export_runs_empty_is_refused_not_every_run(campaign, tmp_path):
     for empty in ("", ",", " , "):
         result = invoke("export", campaign, "--runs", empty, "--out", tmp_path / "x")

@@ -22,6 +22,7 @@ def project_fmus(built_fmus):
         built_fmus[(model, "2.0")]
 
 
+@pytest.mark.slow
 def test_simulate_prints_the_summary_of_the_series_it_writes(tmp_path):
     out = tmp_path / "line.parquet"
     run = windquad("simulate", STRAIGHT, "--stop-time", 25, "--algorithm", "jacobi", "--out", out)
@@ -35,12 +36,14 @@ def test_simulate_prints_the_summary_of_the_series_it_writes(tmp_path):
     assert rms == pytest.approx(m["rms_pos_error"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_a_diverged_run_exits_non_zero_with_the_reason():
     run = windquad("simulate", STRAIGHT, "--stop-time", 20, "--set", "master.divergence_limit=100.0")
     assert run.returncode == 1
     assert re.search(r"straight_line: diverged: \|plant\.x\| = [\d.]+ > 100 at t=8.33 s", run.stdout)
 
 
+@pytest.mark.slow
 def test_bad_input_gets_a_clear_error_and_no_traceback():
     bad_set = windquad("simulate", STRAIGHT, "--set", "controllerK_p_x")
     assert bad_set.returncode == 2 and "is not comp.param=value" in bad_set.stderr
@@ -50,6 +53,7 @@ def test_bad_input_gets_a_clear_error_and_no_traceback():
     assert "Traceback" not in bad_set.stderr + typo.stderr
 
 
+@pytest.mark.slow
 def test_check_interface_exit_status(tmp_path):
     ok = windquad("check-interface", REPO_ROOT / "build" / "fmus" / "fmi2" / "controller.fmu")
     assert ok.returncode == 0 and "compatible with the controller role" in ok.stdout
@@ -60,6 +64,7 @@ def test_check_interface_exit_status(tmp_path):
 SINUSOID = REPO_ROOT / "experiments" / "paper_sinusoid.toml"
 
 
+@pytest.mark.slow
 def test_simulate_refuses_to_drop_a_design_and_runs_the_point_asked_for(tmp_path):
     dropped = windquad("simulate", SINUSOID, "--stop-time", 2)
     assert dropped.returncode == 2 and "has a [design] of" in dropped.stderr and "--point N" in dropped.stderr
@@ -88,12 +93,14 @@ def test_simulate_refuses_to_drop_a_design_and_runs_the_point_asked_for(tmp_path
     (("--workers", "0"), "0 is not in the range x>=1"),
     (("--scheduler", "tcp://127.0.0.1:8786"), "only used with --executor dask"),
 ])
+@pytest.mark.slow
 def test_campaign_bounds_are_checked_before_anything_runs(tmp_path, args, expected):
     run = windquad("run-campaign", SINUSOID, *args, "--out-dir", tmp_path)
     assert run.returncode == 2 and expected in run.stderr, run.stderr
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_at_fmus_means_the_systems_fmi_version_in_every_command(tmp_path, built_fmus):
     from windquad_cosim.campaign.experiment import load_experiment
     from windquad_cosim.master.system.description import load_system
@@ -113,6 +120,7 @@ def test_at_fmus_means_the_systems_fmi_version_in_every_command(tmp_path, built_
         assert run.returncode == 1 and "fmi3/no_such_model.fmu does not exist" in run.stderr, run.stderr
 
 
+@pytest.mark.slow
 def test_an_fmu_that_kills_its_process_is_named_with_the_signal(tmp_path):
     from windquad_cosim.fmubuild.build import build_fmu
 
@@ -126,6 +134,7 @@ def test_an_fmu_that_kills_its_process_is_named_with_the_signal(tmp_path):
     assert "Traceback" not in run.stderr
 
 
+@pytest.mark.slow
 def test_a_python_fmu_that_raises_shows_its_exception_and_exits_cleanly(tmp_path, built_fmus):
     from windquad_cosim.fmubuild.python_fmus import build_python_fmu, python_fmus_dir
 
@@ -143,11 +152,13 @@ def test_a_python_fmu_that_raises_shows_its_exception_and_exits_cleanly(tmp_path
     assert "Traceback" not in run.stderr and "Segmentation" not in run.stderr
 
 
+@pytest.mark.slow
 def test_a_recording_that_cannot_fit_is_refused_before_the_first_step():
     run = windquad("simulate", STRAIGHT, "--stop-time", "1e12")
     assert run.returncode == 1 and "raise record.interval" in run.stderr and "Traceback" not in run.stderr
 
 
+@pytest.mark.slow
 def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path):
     import os
 
@@ -161,6 +172,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path)
     assert missing.returncode == 2 and "does not exist" in missing.stderr
 
 
+@pytest.mark.slow
 def test_a_master_setting_nothing_set_is_said_with_its_default(tmp_path):
     """An SSP without a DefaultExperiment stopTime, or a system without [master]: the defaults are
     used, and simulate says which and how to set them."""
@@ -178,6 +190,7 @@ def test_a_master_setting_nothing_set_is_said_with_its_default(tmp_path):
     assert "stop_time is not set" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_an_adaptive_run_says_the_master_settings_nothing_set_too(tmp_path):
     """master.step_control = "adaptive" takes its own path through simulate: the default
     stop time it runs to is said there as well."""

@@ -88,6 +88,7 @@ def test_simulate_writes_the_format_of_the_extension(tmp_path, name, built_fmus)
     assert read_table(out).num_rows == 41  # 2 s recorded every 0.05 s
 
 
+@pytest.mark.slow
 def test_export_csv_reads_back_exactly(campaign, tmp_path):
     result = invoke("export", campaign, "--format", "csv", "--out", tmp_path / "csv")
     assert result.exit_code == 0, result.output
@@ -121,6 +122,7 @@ def test_export_chosen_runs_as_parquet(campaign, tmp_path):
 
 # ----------------------------------------------------------------------------- plot and compare
 
+@pytest.mark.slow
 def test_plot_by_metric_and_by_variable(campaign, tmp_path):
     runs = pd.read_parquet(campaign / "runs.parquet")
     best = runs.sort_values("rms_pos_error_ss").run_id.tolist()
@@ -137,6 +139,7 @@ def test_plot_by_metric_and_by_variable(campaign, tmp_path):
     assert invoke("plot", campaign, "--out", tmp_path / "x.gif").exit_code == 2
 
 
+@pytest.mark.slow
 def test_compare_two_runs_and_two_campaigns(campaign, tmp_path):
     ids = pd.read_parquet(campaign / "runs.parquet").run_id.tolist()
     result = invoke("compare", f"{campaign}:{ids[0]}", f"{campaign}:{ids[2][:8]}", "--out", tmp_path / "pair.png")
@@ -154,6 +157,7 @@ def test_compare_two_runs_and_two_campaigns(campaign, tmp_path):
 
 # ----------------------------------------------------------------------------- reports drawn only when needed
 
+@pytest.mark.slow
 def test_reports_are_drawn_again_only_when_their_inputs_change(campaign, tmp_path):
     from windquad_cosim.study.updates import update_report
 
@@ -210,6 +214,7 @@ def test_progress_in_a_log_is_a_line_every_ten_percent_at_most_one_per_interval(
     assert quiet.getvalue() == ""
 
 
+@pytest.mark.slow
 def test_make_fmus_is_quiet_when_everything_is_up_to_date():
     if shutil.which("make") is None:
         pytest.skip("make is not installed")
@@ -251,6 +256,7 @@ def test_ctrl_c_under_dask_is_one_clean_line(tmp_path, built_fmus):
 
 # ----------------------------------------------------------------------------- the notebook
 
+@pytest.mark.slow
 def test_the_analysis_notebook_runs_on_a_small_campaign(campaign, tmp_path):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
@@ -292,6 +298,7 @@ def screenshot(page: Path, out: Path, height: int = 3000) -> bytes:
     return out.read_bytes()
 
 
+@pytest.mark.slow
 def test_the_comparison_report_in_a_browser(campaign, tmp_path):
     from windquad_cosim.study.updates import update_report
 

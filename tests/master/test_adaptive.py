@@ -21,6 +21,7 @@ def _spec(**sets):
     return load_experiment(LINE, {"master.stop_time": 25.0, "master.step_control": "adaptive", **sets}).runs[0].spec
 
 
+@pytest.mark.slow
 def test_the_adaptive_step_keeps_the_error_within_the_tolerance_and_varies_the_step(built_fmus):
     spec = _spec(**{"master.tolerance": 1e-3})
     outcome = run(spec)

@@ -35,6 +35,7 @@ def big_ssp(path: Path, components: int) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_an_ssp_of_100000_components_is_refused_with_its_count_in_a_second_and_bounded_memory(tmp_path):
     ssp = big_ssp(tmp_path / "big.ssp", 100_000)
     assert ssp.stat().st_size < 4 << 20
@@ -54,6 +55,7 @@ def test_an_ssp_of_100000_components_is_refused_with_its_count_in_a_second_and_b
     assert grew < 100 * 1024, f"memory grew by {grew} KiB"
 
 
+@pytest.mark.slow
 def test_an_ssv_of_a_million_parameters_stops_counting_at_the_cap(tmp_path):
     ssv = tmp_path / "p.ssv"
     with ssv.open("w") as f:

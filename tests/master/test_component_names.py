@@ -41,6 +41,7 @@ def _toml_string(text: str) -> str:
     return json.dumps(text, ensure_ascii=False)  # a JSON string of printable text is a TOML basic string
 
 
+@pytest.mark.slow
 @given(NAME, VARIABLE)
 @settings(max_examples=500)
 def test_any_component_and_variable_name_round_trip_through_an_endpoint(component, variable):
@@ -112,6 +113,7 @@ fmu = "{integrator}"
     assert not (tmp_path.parent.parent / "x").exists()
 
 
+@pytest.mark.slow
 def test_the_cli_sets_a_quoted_component_and_writes_its_column(tmp_path, gain_and_integrator):
     gain, integrator = gain_and_integrator
     spec = _system(gain, integrator, "Thrust Allocation", "a=b")
@@ -136,6 +138,7 @@ fmu = "{integrator}"
     assert df['"a=b".x'].tolist() == [1.0, 5.0, 9.0]
 
 
+@pytest.mark.slow
 def test_a_campaign_sweeps_a_parameter_of_a_quoted_component(tmp_path, gain_and_integrator):
     from windquad_cosim.campaign.experiment import load_experiment
     from windquad_cosim.campaign.runner import CampaignOptions, run_campaign

@@ -230,6 +230,7 @@ def test_a_fixed_point_iteration_of_the_split_oscillator_takes_the_loop_gains_it
     assert 8 <= outcome.coupling.max_iterations <= 20
 
 
+@pytest.mark.slow
 def test_the_campaign_row_carries_the_iterations_and_the_residual(tmp_path, make_system, tiny_fmus):
     system = make_system(
         {"a": {"model": "affine", "parameters": {"c": 2.0, "k": -0.5}},
@@ -265,6 +266,7 @@ def test_the_windquad_system_has_no_loop_and_steps_bit_for_bit_under_iterative_c
 
 # -- master.coupling_scope = step: each step redone from saved FMU states -------------------
 
+@pytest.mark.slow
 def test_steps_redone_until_consistent_are_second_order_and_closer_than_the_point_iteration(make_system):
     """Inputs held at the mean of the values at both ends of the step (extrapolation = linear), found by
     redoing the step from the FMU states saved at its start: a trapezoidal coupling, order 2."""

@@ -128,6 +128,7 @@ def test_infinity_passed_on_during_initialisation_diverges(make_system, fmi_vers
     assert table.schema.metadata[b"status"] == b"diverged"
 
 
+@pytest.mark.slow
 def test_an_fmu_asking_to_terminate_ends_the_run(tmp_path, fmi_version):
     from windquad_cosim.fmubuild.build import build_fmu
 

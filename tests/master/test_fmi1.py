@@ -152,6 +152,7 @@ def test_an_ssp_of_fmi1_components_runs_as_its_system(fmi1_windquad, tmp_path):
             np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)
 
 
+@pytest.mark.slow
 def test_a_campaign_of_fmi1_fmus_gives_the_fmi2_campaigns_metrics(fmi1_windquad, tmp_path):
     from windquad_cosim.campaign.experiment import load_experiment
     from windquad_cosim.campaign.runner import CampaignOptions, run_campaign

@@ -89,6 +89,7 @@ def test_element_indexing_still_reads_an_fmi3_array(tmp_path, names_fmus):
     assert set(df["n.Act_Limits[1]"]) == {7.5}
 
 
+@pytest.mark.slow
 def test_a_campaign_sweeps_a_parameter_with_quotes_and_spaces_in_its_name(tmp_path, names_fmus):
     from windquad_cosim.campaign.experiment import load_experiment
     from windquad_cosim.campaign.runner import CampaignOptions, run_campaign

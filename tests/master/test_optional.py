@@ -71,6 +71,7 @@ def test_an_absent_optional_end_is_dropped_and_said(tmp_path):
     assert read_provenance(table.schema)["dropped"] == [DROPPED]
 
 
+@pytest.mark.slow
 def test_the_cli_says_what_it_dropped(tmp_path):
     out = tmp_path / "run.parquet"
     result = windquad("simulate", SIXDOF, "--set", "controller.fmu=@fmus/controller_nominal", "--stop-time", "0.5",
@@ -120,6 +121,7 @@ def test_a_parameter_the_swapped_controller_lacks_stays_an_error():
                             "variable 'freeze_on_saturation'") for p in problems), problems
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller, present", [("@fmus/controller", True), ("@fmus/controller_nominal", False)])
 def test_optional_connections_round_trip_through_ssp(tmp_path, controller, present):
     out = tmp_path / "sixdof.ssp"
@@ -139,6 +141,7 @@ def test_optional_connections_round_trip_through_ssp(tmp_path, controller, prese
     assert (f"note: {DROPPED}" in check.stdout) is not present
 
 
+@pytest.mark.slow
 def test_an_ssp_annotation_cannot_add_a_connection_its_ssd_lacks(tmp_path):
     """An optional connection whose ends both exist must be an SSP connection too: otherwise
     other SSP tools would run a different system."""

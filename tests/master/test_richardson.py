@@ -98,6 +98,7 @@ def test_the_estimate_is_within_a_factor_of_two_of_the_measured_error_on_the_str
     assert outcome.timings["estimate_s"] > 0 and outcome.loop == "native"  # the second pass on the native kernel
 
 
+@pytest.mark.slow
 def test_simulate_and_run_campaign_take_error_estimate(built_fmus, tmp_path):
     from windquad_cosim.cli.main import main as cli
 

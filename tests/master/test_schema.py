@@ -78,6 +78,7 @@ def test_the_schema_lists_every_setting_of_the_master_and_the_metrics():
     assert set(EXPERIMENT.fields["metrics"].fields) == {f.name for f in fields(MetricSettings)}
 
 
+@pytest.mark.slow
 def test_every_project_file_conforms():
     import tomllib
 

@@ -170,6 +170,7 @@ method = "grid"
     assert b.runs[0].spec.components["controller"].parameters["K_p_x"] == 2.0
 
 
+@pytest.mark.slow
 def test_campaign_over_an_ssp_resumed_after_a_kill_behaves_as_over_toml(tmp_path):
     ssp = tmp_path / "line20.ssp"
     assert invoke("export-ssp", STRAIGHT, "-o", ssp, "--set", "master.stop_time=20.0").exit_code == 0

@@ -84,6 +84,7 @@ def test_a_table_that_is_not_one_is_refused_naming_the_column(tmp_path):
         build_table_fmu(bad, tmp_path / "bad.fmu")
 
 
+@pytest.mark.slow
 def test_a_recorded_wind_replayed_into_the_standard_wiring_flies_the_same_trajectory(tmp_path, built_fmus):
     for model in ("plant", "wind", "reference", "controller"):
         built_fmus[(model, "2.0")]
@@ -100,6 +101,7 @@ def test_a_recorded_wind_replayed_into_the_standard_wiring_flies_the_same_trajec
     assert replay.loop == "native"  # a source FMU of the framework: the kernel steps it
 
 
+@pytest.mark.slow
 def test_a_cross_check_in_csv_drives_an_fmu_as_fmpy_does(tmp_path, tiny_fmus):
     # the FMI Cross-Check's input file: "time" and one column per input, the FMU's inputs interpolated
     t = np.linspace(0.0, 1.0, 11)
@@ -119,6 +121,7 @@ def test_a_cross_check_in_csv_drives_an_fmu_as_fmpy_does(tmp_path, tiny_fmus):
     np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_the_cli_builds_a_table_fmu(tmp_path):
     path = _csv(tmp_path / "w.csv", ROWS)
     done = subprocess.run([sys.executable, "-m", "windquad_cosim", "table-fmu", str(path), "-o",

@@ -54,6 +54,7 @@ def test_an_output_name_the_fmu_cannot_have_is_refused_naming_the_table_not_a_sc
     assert f"{path}: " in out.stderr and says in out.stderr
 
 
+@pytest.mark.slow
 def test_a_column_named_like_its_own_c_field_builds(tmp_path):
     path = csv(tmp_path, "time,column_0\n0,1\n1,2\n")
     out = windquad("table-fmu", path, "-o", tmp_path / "t.fmu")

@@ -74,6 +74,7 @@ def u_of(out: dict) -> tuple[float, float]:
 
 # -- conformance and contract ------------------------------------------------
 
+@pytest.mark.slow
 def test_fmpy_validate_finds_no_problem(path):
     assert validate_fmu(str(path)) == []
 
@@ -100,6 +101,7 @@ def test_identifier_discrete_outputs_without_feedthrough(path, model):
     assert has_w_hat == (model != "controller_nominal")
 
 
+@pytest.mark.slow
 def test_tokens_are_unique_across_controllers(built_fmus, fmi_version):
     tokens = {m: read_model_description(str(built_fmus[(m, fmi_version)])).guid for m in (*ALT, "controller")}
     assert len(set(tokens.values())) == len(tokens), tokens

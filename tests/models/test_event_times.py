@@ -57,6 +57,7 @@ def test_summed_times_do_fall_short_of_the_event():
 
 @pytest.mark.parametrize("h,t_change", [(0.01, 5.0), (0.001, 2.0), (0.01, 5.005)],
                          ids=["h=0.01", "h=0.001", "off-grid"])
+@pytest.mark.slow
 def test_wind_change_is_taken_at_the_same_step_however_the_importer_adds_time(built_fmus, fmi_version, h, t_change):
     path = built_fmus[("wind", fmi_version)]
     n = round(t_change / h) + 5
@@ -83,6 +84,7 @@ def test_gust_window_is_the_same_however_the_importer_adds_time(built_fmus, fmi_
     assert peak == pytest.approx(2.5 + 4.0, abs=1e-3)  # w0_x + gust_x at t_g + d_g / 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("h", [0.01, 0.001])
 def test_turbulence_samples_are_the_same_however_the_importer_adds_time(built_fmus, fmi_version, h):
     path = built_fmus[("wind", fmi_version)]

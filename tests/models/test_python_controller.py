@@ -100,6 +100,7 @@ def test_template_meets_the_contract_and_validates(py_fmu):
     assert set(params) == {"K_p", "Lambda", "eps", "tau_max", "I_z", "h_c"}
 
 
+@pytest.mark.slow
 def test_builder_skips_up_to_date_and_takes_scripts_on_the_command_line(tmp_path):
     script = tmp_path / "my_ctrl.py"
     script.write_text(TEMPLATE.read_text())
@@ -170,6 +171,7 @@ def test_gauss_seidel_order_does_not_depend_on_a_swapped_controllers_declaration
         np.testing.assert_allclose(flights[continuous_py_fmu][col], c[col], rtol=0, atol=1e-9, err_msg=col)
 
 
+@pytest.mark.slow
 def test_check_interface_warns_of_continuous_controller_outputs(py_fmu, continuous_py_fmu):
     from windquad_cosim.campaign.roles import interface_findings
 
@@ -182,6 +184,7 @@ def test_check_interface_warns_of_continuous_controller_outputs(py_fmu, continuo
     assert out.returncode == 0 and "warning: outputs v_q" in out.stdout
 
 
+@pytest.mark.slow
 def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, comparison_system):
     """The template is docs/model.md section 4 with sliding = false, heading_ff = false, sampled
     and held: the C controller with those switches (and discretisation = 0) flies the same flight,
@@ -195,6 +198,7 @@ def test_is_the_c_law_without_sliding_term_and_heading_feedforward(py_fmu, compa
             np.testing.assert_allclose(py[col], c[col], rtol=0, atol=1e-9, err_msg=col)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmu", ["controller_py", "controller", "@fmus/controller_py"])
 def test_swap_from_the_command_line(py_fmu, fmu, comparison_system):
     if not fmu.startswith("@"):  # a path relative to the working directory
@@ -282,6 +286,7 @@ def local_campaign(tmp_path_factory, controllers) -> tuple[Path, Path]:
     return path, result.directory
 
 
+@pytest.mark.slow
 def test_runs_in_a_local_campaign(local_campaign, controllers):
     _, directory = local_campaign
     runs = read_runs(directory)
@@ -292,6 +297,7 @@ def test_runs_in_a_local_campaign(local_campaign, controllers):
     assert py["controller.fmu_sha256"].nunique() == 1
 
 
+@pytest.mark.slow
 def test_the_comparison_report_tables_every_controller(local_campaign, controllers):
     from windquad_cosim.study.report import write_report
 
@@ -341,6 +347,7 @@ def broken(request, tmp_path_factory, controllers) -> tuple[Path, str, str]:
     return build_python_fmu(script, tmp / "out"), interface_msg, system_msg
 
 
+@pytest.mark.slow
 def test_check_interface_names_the_variable(broken):
     fmu, interface_msg, _ = broken
     assert validate_fmu(str(fmu)) == []          # a valid FMU, just not a controller
@@ -351,6 +358,7 @@ def test_check_interface_names_the_variable(broken):
     assert out.returncode == 1 and interface_msg in out.stdout
 
 
+@pytest.mark.slow
 def test_simulation_refuses_it_before_instantiating(broken):
     fmu, _, system_msg = broken
     spec = load_system(STRAIGHT_LINE, {"controller.fmu": str(fmu)})
@@ -362,6 +370,7 @@ def test_simulation_refuses_it_before_instantiating(broken):
     assert out.returncode != 0 and system_msg in out.stderr
 
 
+@pytest.mark.slow
 def test_campaign_refuses_it_before_any_run(broken, tmp_path):
     fmu, _, system_msg = broken
     path = tmp_path / "exp.toml"
@@ -376,6 +385,7 @@ def test_campaign_refuses_it_before_any_run(broken, tmp_path):
     assert not (tmp_path / "res").exists()
 
 
+@pytest.mark.slow
 def test_two_python_fmus_from_scripts_of_one_name_each_run_their_own(tmp_path, controllers):
     """pythonfmu imports a script by module name once per process; the component
     layer makes each FMU load its own script even when the names collide."""

@@ -120,6 +120,7 @@ MANOEUVRES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", MANOEUVRES)
 def test_plant_matches_rotorpy(built_fmus, name):
     commands, wind = MANOEUVRES[name]
@@ -130,11 +131,13 @@ def test_plant_matches_rotorpy(built_fmus, name):
     assert diff["rotor speeds"] <= 1e-4, diff  # RK4 on the 5 ms motor lag at h_int = 0.5 ms (module docstring)
 
 
+@pytest.mark.slow
 def test_fmi3_build_matches_rotorpy_too(built_fmus):
     diff = differences(*fly(built_fmus[("quadrotor", "3.0")], rotor_sines, varying, duration=2.0))
     assert diff["position"] <= 1e-6 and diff["attitude"] <= 1e-6, diff
 
 
+@pytest.mark.slow
 def test_rotor_speed_error_is_the_motor_lag_integration(built_fmus):
     """The only visible difference shrinks as h_int^4: it is RK4's, not the model's."""
     coarse = differences(*fly(built_fmus[("quadrotor", "2.0")], rotor_steps, still, duration=2.5))
@@ -177,6 +180,7 @@ def test_trimmed_start_at_speed_flies_straight_and_level(built_fmus, version):
         assert d.get("theta") == pytest.approx(pitch, abs=1e-9) and d.get("phi") == pytest.approx(roll, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_heading_outputs_follow_the_yaw_continuously(built_fmus):
     """psi is the unwrapped ZYX yaw, r its rate; v_a the airspeed along the heading."""
     rows, refs = fly(built_fmus[("quadrotor", "2.0")], yaw_manoeuvre, constant)

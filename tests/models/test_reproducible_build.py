@@ -37,6 +37,7 @@ class touched:
             os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["plant", "controller"])
 def test_touching_the_sources_does_not_change_the_fmu_bytes(tmp_path, fmi_version, model):
     model_dir = models_dir() / model
@@ -46,6 +47,7 @@ def test_touching_the_sources_does_not_change_the_fmu_bytes(tmp_path, fmi_versio
     assert sha256(first) == sha256(second)
 
 
+@pytest.mark.slow
 def test_fmu_entries_have_fixed_times_order_and_permissions(tmp_path, monkeypatch):
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")  # 2023-11-14 22:13:20 UTC
     path = build_fmu(models_dir() / "wind", "3.0", tmp_path, force=True)
@@ -60,6 +62,7 @@ def test_fmu_entries_have_fixed_times_order_and_permissions(tmp_path, monkeypatc
     assert "generationDateAndTime" not in md
 
 
+@pytest.mark.slow
 def test_touching_the_script_does_not_change_the_python_fmu_bytes(tmp_path, monkeypatch):
     pytest.importorskip("pythonfmu")
     monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)

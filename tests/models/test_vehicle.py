@@ -48,6 +48,7 @@ def vehicle_run(overrides: dict):
         return sim.run().to_pandas()
 
 
+@pytest.mark.slow
 def test_plant_and_autopilot_hover_in_still_air_without_moving(built_fmus):
     """The autopilot's trim is the plant's: v_q = 0, tau_psi = 0, 10 s of 2 ms
     steps, and the vehicle stays where it started. (With the paper's controller

@@ -270,6 +270,7 @@ def test_dryden_starts_stationary(wind):
     assert abs(w[:, 0].mean()) < 5 * sigma_u / math.sqrt(n) and abs(w[:, 1].mean()) < 5 * sigma_v / math.sqrt(n)
 
 
+@pytest.mark.slow
 def test_dryden_standard_deviation_and_autocorrelation(path):
     """200 000 samples of T = 10 ms, one doStep each, with tau_u = 0.1 s and
     tau_v = 0.05 s (20 000 and 40 000 correlation times; T/tau_v = 0.2 makes the
@@ -356,6 +357,7 @@ def test_vertical_gust_is_the_one_minus_cosine(path):
     assert np.all(w[:, :2] == 0.0)
 
 
+@pytest.mark.slow
 def test_vertical_dryden_standard_deviation_and_autocorrelation(path):
     """As the lateral test above, for the vertical filter (same second-order
     form, MIL-F-8785C): 100 000 samples, tau_w = 0.05 s, 5 standard errors."""

@@ -27,6 +27,7 @@ def test_the_95_percent_interval_is_students_t_over_the_seeds():
     assert math.isnan(interval([5.0])[1]) and interval([])[2] == 0
 
 
+@pytest.mark.slow
 def test_the_shipped_benchmark_covers_the_papers_scenarios_on_both_plants_with_ten_seeds():
     bench = read_benchmark(SHIPPED)
     assert set(bench.plants) == {"kinematic", "vehicle"} and bench.seeds >= 10

@@ -105,6 +105,7 @@ def test_phi_zero_is_fine_without_sliding():
     assert np.all(np.isfinite(out["plant.x"]))
 
 
+@pytest.mark.slow
 def test_reference_is_converged_and_solver_independent():
     """DOP853 at 1e-10 against Radau at 1e-9 over the wind change: far below any
     co-simulation difference (>= 5e-3 m at the finest step of the study)."""
@@ -175,6 +176,7 @@ def test_straight_line_agrees_to_first_order(algorithm, constant):
     assert d[np.searchsorted(run["time"].to_numpy(), 19.96 - 1e-9)] < 0.1 * h
 
 
+@pytest.mark.slow
 def test_sinusoid_with_sliding_agrees_to_first_order():
     """The paper's second scenario (figs. 9-12) with adaptive + sliding (phi = 0.2),
     h = 1 ms, 25 s. Tolerance 35 m/s * h on the position (measured C = 20.2 m/s)
@@ -214,6 +216,7 @@ method = "grid"
 """
 
 
+@pytest.mark.slow
 def test_small_step_size_study_is_first_order(tmp_path):
     """Steps 0.02 .. 0.0025 s on a 12 s straight line with the wind change at
     8 s, Gauss-Seidel and Jacobi with zoh: the observed order (least squares and
@@ -222,7 +225,7 @@ def test_small_step_size_study_is_first_order(tmp_path):
     step_errors -> orders -> `accuracy` command) runs on the way."""
     from windquad_cosim.campaign.experiment import load_experiment
     from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-    from windquad_cosim.cli.accuracy import accuracy
+    from windquad_cosim.cli.main import main
 
     path = tmp_path / "study.toml"
     path.write_text(f'extends = "{STRAIGHT}"\n' + STUDY)
@@ -243,7 +246,7 @@ def test_small_step_size_study_is_first_order(tmp_path):
     # differences are genuinely of the co-simulation (a few cm at 20 ms)
     assert errors["max_pos_diff"].max() < 20.0 * 0.02
 
-    out = CliRunner().invoke(accuracy, [str(result.directory), "-v"])  # the tables under -v
+    out = CliRunner().invoke(main, ["accuracy", str(result.directory), "-v"])  # the tables under -v
     assert out.exit_code == 0, out.output
     assert "order_max_pos" in out.output and "gauss-seidel" in out.output
     md = (result.directory / "accuracy.md").read_text()
@@ -270,6 +273,7 @@ def test_mid_step_controller_is_second_order_under_gauss_seidel_zoh():
 @pytest.mark.parametrize("overrides, stop", [({"controller.sliding": True}, 40.0),
                                              ({**SINUSOID, "controller.sliding": True}, 60.0)],
                          ids=["straight_line", "sinusoid"])
+@pytest.mark.slow
 def test_paper_scenarios_at_10_ms_are_within_1_cm_rms_and_3_cm_max(overrides, stop):
     """Both paper scenarios (adaptive + sliding mode; the sinusoid with the varying wind) at the
     default 10 ms with the default master, against the continuous-time reference."""

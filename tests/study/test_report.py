@@ -85,6 +85,7 @@ def images(page: str) -> list[str]:
     return re.findall(r'<img [^>]*src="([^"]*)"', page)
 
 
+@pytest.mark.slow
 def test_report_files_self_contained_and_complete(tmp_path):
     runs = make_results(tmp_path / "res")
     md_path, html_path = write_report(tmp_path / "res")
@@ -118,6 +119,7 @@ def test_report_files_self_contained_and_complete(tmp_path):
     assert "| true | 0.5 |" in line
 
 
+@pytest.mark.slow
 def test_manifest_selected_runs_honoured(tmp_path):
     res = tmp_path / "res"
     runs = make_results(res, selected_runs=None)
@@ -134,6 +136,7 @@ def test_manifest_selected_runs_honoured(tmp_path):
     assert len(images(html_path.read_text())) == 2 + 1
 
 
+@pytest.mark.slow
 def test_selected_count_and_partial_series(tmp_path):
     res = tmp_path / "res"
     runs = make_results(res)
@@ -151,6 +154,7 @@ def test_selected_count_and_partial_series(tmp_path):
     assert "No figure" not in md_path.read_text()
 
 
+@pytest.mark.slow
 def test_without_manifest_swept_from_varying_columns(tmp_path):
     make_results(tmp_path / "res", with_manifest=False)
     md_path, html_path = write_report(tmp_path / "res", selected=0)
@@ -185,6 +189,7 @@ def test_malformed_input_names_the_file_and_column(tmp_path):
         write_report(res)
 
 
+@pytest.mark.slow
 def test_cli_report(tmp_path, monkeypatch, capsys):
     make_results(tmp_path / "res")
     result = CliRunner().invoke(report, [str(tmp_path / "res"), "--selected", "2"])

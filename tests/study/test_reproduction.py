@@ -106,6 +106,7 @@ def test_a_run_not_found_names_the_runs_table(tmp_path):
         r.run("paper_sinusoid", wind__a_x=1.0)
 
 
+@pytest.mark.slow
 def test_reproduction_html_in_a_browser_links_the_campaign_reports(results, tmp_path):
     import shutil
     import subprocess

@@ -55,6 +55,7 @@ def small(tmp_path_factory) -> Path:
     return folder / "results"
 
 
+@pytest.mark.slow
 def test_every_controller_flies_the_full_vehicle(small):
     runs = pd.read_parquet(small / CAMPAIGN / "runs.parquet")
     assert len(runs) == 10 and (runs.status == "completed").all(), runs[["status", "message"]]
@@ -72,6 +73,7 @@ def _twin_rms(results: Path, run_id: str) -> float:
     return float(np.sqrt(np.mean(e ** 2)))
 
 
+@pytest.mark.slow
 def test_the_report_section_puts_both_plants_side_by_side(small):
     blocks = comparison_blocks(small)
     assert isinstance(blocks[0], Heading) and sum(isinstance(b, Image) for b in blocks) == 2
@@ -89,6 +91,7 @@ def test_the_report_section_puts_both_plants_side_by_side(small):
         assert "kinematic, V = 12 m/s, RMS [m]" not in t.header  # controller_comparison was not run here
 
 
+@pytest.mark.slow
 def test_a_run_that_did_not_complete_is_shown(small, tmp_path):
     results = tmp_path / "results"
     shutil.copytree(small, results)
