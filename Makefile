@@ -32,8 +32,9 @@ UV_PIP   := VIRTUAL_ENV=$(CURDIR)/$(VENV) $(UV) pip install
 $(UV):
 	@echo "fetching uv (the installer) into build/tools"
 	@$(PYTHON) -m pip install --quiet --disable-pip-version-check --target build/tools uv
-	@printf '%s\n' "cmake; sys_platform == 'never'" > build/tools/no-cmake.txt
-	@printf '%s\n' "nbformat; sys_platform == 'never'" > build/tools/no-nbformat.txt
+# uv's overrides that leave a requirement out: build/tools/no-cmake.txt, no-nbformat.txt
+build/tools/no-%.txt:
+	@mkdir -p build/tools && printf '%s\n' "$*; sys_platform == 'never'" > $@
 LEAN := --override build/tools/no-cmake.txt --override build/tools/no-nbformat.txt
 
 # Two stamps: the runtime (what make run-campaign needs) and, over it, the test and lint tools.
@@ -41,7 +42,7 @@ LEAN := --override build/tools/no-cmake.txt --override build/tools/no-nbformat.t
 # cmake (89 MB; compiling a source FMU's binary: fmubuild compiles with the C compiler) and nbformat
 # (12 MB with jsonschema and jupyter_core; writing a simulation as a notebook). The dev extra brings
 # them back (a test rebuilds FMUs with fmpy's cmake builder; nbclient needs nbformat).
-$(VENV)/.runtime: pyproject.toml | $(UV)
+$(VENV)/.runtime: pyproject.toml | $(UV) build/tools/no-cmake.txt build/tools/no-nbformat.txt
 	@test -x $(PY) || { echo "creating the virtual environment $(VENV)"; $(UV) venv --quiet --python "$$(command -v $(PYTHON))" $(VENV); }
 	@echo "installing windquad-cosim and its runtime dependencies into $(VENV)"
 	@$(UV_PIP) $(LEAN) -e '.[run]'

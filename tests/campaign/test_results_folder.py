@@ -51,9 +51,10 @@ def test_the_results_folder_serves_a_runs_series_only_when_it_is_that_runs(folde
     assert len(ids) == 3 and rf.journal_ids() == set(ids)
     table = rf.series(ids[0])
     assert set(table.column("run_id").to_pylist()) == {ids[0]}
-    swapped_series(folder)
+    swapped_series(folder)  # the first two series files by name: run ids[0]'s only when it sorts first
+    swapped = series_files(folder)[0].stem
     with pytest.raises(ResultsError, match="footer's sha256 is not the one the journal"):
-        ResultsFolder.open(folder).series(ids[0])
+        ResultsFolder.open(folder).series(swapped)
 
 
 def test_an_empty_run_id_is_refused_not_taken_as_every_run(folder):
