@@ -16,8 +16,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from windquad_cosim.campaign.executors import batch_size
 from windquad_cosim.campaign.experiment import load_experiment
-from windquad_cosim.campaign.runner import CampaignOptions, batch_size, run_campaign
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
 from windquad_cosim.paths import project_root
 
 pytest.importorskip("distributed")

@@ -16,8 +16,8 @@ import pyarrow.dataset as ds
 import pytest
 
 from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.run_task import RunTask, execute_run
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.campaign.worker import RunTask, execute_run
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.master.fmi.component import InstancePool

@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from windquad_cosim.campaign import worker
+from windquad_cosim.campaign import thread_supervisors
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.folder import FolderLock, check_name, remove
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
@@ -164,7 +164,7 @@ def test_workers_are_capped_at_the_number_of_runs(tmp_path, faulty_fmu):
     exp = load_experiment(faulty_experiment(tmp_path, faulty_fmu, design=ZIP3))
     seen = []
     run_campaign(exp, CampaignOptions(out_dir=tmp_path / "res", workers=1000, progress=False),
-                 on_result=lambda r: seen.append(len(worker._all)))
+                 on_result=lambda r: seen.append(len(thread_supervisors._all)))
     assert seen and max(seen) <= 3
 
 

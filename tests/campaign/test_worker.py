@@ -22,7 +22,7 @@ import pytest
 
 from tests.support.anytype_fmu import build_anytype
 from tests.support.builds import write_system
-from windquad_cosim.campaign import worker
+from windquad_cosim.campaign import executors, run_task, thread_supervisors
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.metrics import METRIC_NAMES, compute_metrics
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign, task_of
@@ -80,15 +80,15 @@ def test_the_interface_check_is_made_once_per_structure(tmp_path):
     exp = load_experiment(_experiment(tmp_path))
     tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
     assert len({t.check_key for t in tasks}) == 1 and tasks[0].check_key
-    worker._REPORTS.clear()
-    first = worker.checked_report(parse_system(tasks[0].data, "t"), tasks[0])
-    assert worker.checked_report(parse_system(tasks[2].data, "t"), tasks[2]) is first
+    run_task._REPORTS.clear()
+    first = run_task.checked_report(parse_system(tasks[0].data, "t"), tasks[0])
+    assert run_task.checked_report(parse_system(tasks[2].data, "t"), tasks[2]) is first
     # another structure (another stop time) is checked on its own
     changed = _experiment(tmp_path, name="changed")
     changed.write_text(changed.read_text().replace("stop_time = 2.0", "stop_time = 3.0"))
     third = task_of(load_experiment(changed).runs[0], load_experiment(changed), tmp_path)
     assert third.check_key != tasks[0].check_key
-    assert worker.checked_report(parse_system(third.data, "t"), third) is not first
+    assert run_task.checked_report(parse_system(third.data, "t"), third) is not first
 
 
 def test_a_structural_design_key_checks_every_run_in_full(tmp_path):
@@ -164,19 +164,19 @@ def test_a_task_without_a_check_key_is_checked_in_full(tmp_path):
     bad["components"] = {**bad["components"], "controller": {**bad["components"]["controller"],
                                                               "parameters": {"no_such": 1.0}}}
     with pytest.raises(SystemDescriptionError, match="no_such"):
-        worker.checked_report(parse_system(bad, "t"), dataclasses.replace(task, check_key="", data=bad))
+        run_task.checked_report(parse_system(bad, "t"), dataclasses.replace(task, check_key="", data=bad))
 
 
 def test_runs_that_share_a_check_keep_their_own_values(tmp_path):
     """The reused check is the structure's; each run flies its own values (and its own spec)."""
     exp = load_experiment(_experiment(tmp_path))
-    worker._REPORTS.clear()
+    run_task._REPORTS.clear()
     pool = InstancePool()
     try:
-        rows = [worker.execute_run(task_of(r, exp, tmp_path), pool) for r in exp.runs]
+        rows = [run_task.execute_run(task_of(r, exp, tmp_path), pool) for r in exp.runs]
     finally:
         pool.close()
-    assert [r["status"] for r in rows] == ["completed"] * 3 and len(worker._REPORTS) == 1
+    assert [r["status"] for r in rows] == ["completed"] * 3 and len(run_task._REPORTS) == 1
     first_wind = [pq.read_table(tmp_path / "timeseries" / f"{r.run_id}.parquet")["wind.wind_x"][0].as_py()
                   for r in exp.runs]
     assert first_wind == [0.0, 1.0, 2.0]
@@ -193,16 +193,16 @@ def test_an_fmu_changed_between_runs_of_one_worker_fails_the_later_runs(tmp_path
     exp = load_experiment(path)
     tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
     assert len({t.check_key for t in tasks}) == 1 and tasks[0].check_key
-    worker._REPORTS.clear()
+    run_task._REPORTS.clear()
     pool = InstancePool()
     try:
-        first = worker.execute_run(tasks[0], pool)
+        first = run_task.execute_run(tasks[0], pool)
         time.sleep(0.01)
         shutil.copy(fmus / "controller_pid.fmu", fmus / "controller.fmu")  # rebuilt between two runs
-        later = [worker.execute_run(t, pool) for t in tasks[1:]]
+        later = [run_task.execute_run(t, pool) for t in tasks[1:]]
     finally:
         pool.close()
-        worker._REPORTS.clear()
+        run_task._REPORTS.clear()
     assert first["status"] == "completed"
     assert [r["status"] for r in later] == ["invalid", "invalid"], later
     assert all("changed after the campaign checked it" in r["message"] for r in later)
@@ -252,14 +252,14 @@ def test_a_batch_whose_worker_cannot_restart_keeps_its_finished_runs(tmp_path):
     exp = load_experiment(path)
     (tmp_path / "timeseries").mkdir()
     tasks = [task_of(r, exp, tmp_path) for r in exp.runs]
-    worker.thread_supervisor(None).start()  # a worker, started while the interpreter is there
+    thread_supervisors.thread_supervisor(None).start()  # a worker, started while the interpreter is there
     executable = mp.spawn.get_executable()
     mp.set_executable("/bin/false")
     try:
-        out = worker.supervised_batch(tasks, 30.0)
+        out = executors.supervised_batch(tasks, 30.0)
     finally:
         mp.set_executable(executable)
-        worker.stop_thread_supervisor()
+        thread_supervisors.stop_thread_supervisor()
     assert [r.get("status") for r in out[:2]] == ["completed", "crashed"] and len(out) == 3
     assert isinstance(out[2], StartFailure) and "could not start, 2 times" in out[2].message
     assert (tmp_path / "timeseries" / f"{tasks[0].run_id}.parquet").is_file()

@@ -19,8 +19,8 @@ from fmpy.validation import validate_fmu
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.metrics import compute_metrics
 from windquad_cosim.campaign.roles import check_interface, contract
+from windquad_cosim.campaign.run_task import RunTask, execute_run
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.campaign.worker import RunTask, execute_run
 from windquad_cosim.errors import BuildError, SystemDescriptionError
 from windquad_cosim.fmubuild.build import build_all, build_fmu
 from windquad_cosim.fmubuild.build import main as build_main

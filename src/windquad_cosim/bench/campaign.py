@@ -53,7 +53,7 @@ def _cpu(who: int) -> float:
 
 def worker_start_s(repeats: int = 3) -> float:
     """The median time to start a worker process (spawn, imports) until it is ready."""
-    from ..campaign.worker import Supervisor
+    from ..campaign.supervisor import Supervisor
 
     times = []
     for _ in range(repeats):
@@ -67,7 +67,7 @@ def worker_start_s(repeats: int = 3) -> float:
 
 def measure(workers: tuple[int, ...] = (1, 2), runs: int = 600) -> list[dict]:
     """One campaign per worker count, each from scratch (workers started, FMUs loaded)."""
-    from ..campaign.worker import stop_all
+    from ..campaign.thread_supervisors import stop_all
 
     rows = []
     start = worker_start_s()

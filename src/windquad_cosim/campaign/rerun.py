@@ -8,7 +8,7 @@ value and each FMU's sha256. Before anything runs, the FMUs the description
 names must have the sha256 of the row and the description must give every
 value of the row: otherwise the run cannot be the same and the rerun says
 which FMU or value differs. The run is then executed as a campaign worker
-executes it (worker.execute_run) into a new file, and compared exactly with
+executes it (run_task.execute_run) into a new file, and compared exactly with
 the stored series: every column, every value, bit for bit (NaN included)."""
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ from ..master.system import endpoint_text, parse_system
 from .experiment import system_of_values
 from .journal_lines import find_line
 from .results_folder import ResultsFolder
-from .worker import RunTask, stop_thread_supervisor, supervised_run
+from .run_task import RunTask
+from .thread_supervisors import stop_thread_supervisor, supervised_run
 
 RERUNS = "reruns"  # RESULTS_DIR/reruns/<run_id>.parquet: where a rerun goes by default
 

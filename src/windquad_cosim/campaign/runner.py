@@ -1,5 +1,6 @@
-"""Running a campaign: the experiment's runs on local worker processes or on
-a Dask cluster, into results/<campaign>/:
+"""Running a campaign: the runner plans what is left to run, hands it to an executor (local
+worker processes or a Dask cluster, executors.py), journals each run as it comes back and
+writes the tables, into results/<campaign>/:
 
     runs.parquet         one row per run: bookkeeping, every effective value (every parameter
                          of every component, comp.param), the master settings (master.X,
@@ -18,21 +19,16 @@ no finished run; the same command again runs only what has no journal entry."""
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import functools
 import hashlib
 import json
-import logging
 import math
 import multiprocessing as mp
 import os
 import platform
-import queue
-import signal
 import subprocess
 import sys
-import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -46,22 +42,17 @@ from ..master.fmi import unpack
 from ..master.system import endpoint_text, split_endpoint
 from ..paths import project_root
 from ..scratch import remove_orphans
+from .executors import Executor, open_executor
 from .experiment import Experiment, Run
 from .extra_metrics import extra_names, parse_extras
 from .folder import LOCK_NAME, move, remove
 from .journal_lines import LineJournal, read_lines
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
-from .records import RunRecord, StartFailure
+from .options import CampaignOptions
 from .results_folder import METRIC_SEAL, ResultsFolder, metric_seal
 from .results_io import file_sha256, parquet_intact
-from .worker import (
-    START_HINT,
-    RunTask,
-    stop_thread_supervisor,
-    supervised_batch,
-    supervised_run,
-    thread_supervisor,
-)
+from .run_task import RunTask
+from .supervisor import START_HINT
 
 BOOKKEEPING = ("run_id", "index", "status", "message", "replicate", "wall_time_s", "setup_s", "init_s", "step_s",
                "write_s", "estimate_s", "adaptive_steps", "adaptive_rejected", "adaptive_at_minimum",
@@ -104,47 +95,6 @@ BOOKKEEPING_FIELDS = {
 }
 FMU_FIELDS = {"fmu": "the component's FMU file (relative to the project when inside it)",
               "fmu_sha256": "the sha256 of the component's FMU file"}
-
-
-EXECUTORS = ("local", "dask")
-SCHEDULER_TIMEOUT = 5.0  # s: a scheduler that does not answer by then is reported, not waited for
-
-
-@dataclass
-class CampaignOptions:
-    out_dir: Path = Path("results")   # made absolute: Dask workers may run elsewhere
-    workers: int = os.cpu_count() or 1
-    executor: str = "local"           # local | dask
-    scheduler: str | None = None      # Dask scheduler address; None: a LocalCluster
-    run_timeout: float | None = None  # s per run
-    run_memory: int | None = None     # bytes of address space per worker process
-    fresh: bool = False
-    retry_failed: bool = False
-    progress: bool = True
-    verify: bool = False              # check every finished run's series byte by byte (its sha256)
-
-    def problems(self) -> list[str]:
-        """What is wrong with these options, each naming the option."""
-        out = []
-        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
-            out.append(f"--workers {self.workers!r}: expected a whole number of at least 1")
-        for name, value in (("--run-timeout", self.run_timeout), ("--run-memory", self.run_memory)):
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                      or not math.isfinite(value) or value <= 0):
-                out.append(f"{name} {value!r}: expected a positive, finite number (leave it out for no limit)")
-        if self.executor not in EXECUTORS:
-            out.append(f"--executor {self.executor!r}: expected one of {', '.join(EXECUTORS)}")
-        if self.scheduler is not None:
-            if self.executor != "dask":
-                out.append(f"--scheduler {self.scheduler}: only used with --executor dask")
-            elif "://" not in str(self.scheduler) or not str(self.scheduler).split("://", 1)[1]:
-                out.append(f"--scheduler {self.scheduler!r}: expected an address such as tcp://host:8786")
-        return out
-
-    def check(self) -> None:
-        problems = self.problems()
-        if problems:
-            raise CampaignError("; ".join(problems))
 
 
 @dataclass
@@ -518,7 +468,7 @@ def _drop_lost_series(directory: Path, journal: dict[str, dict], verify: bool = 
     """A finished run whose series file is missing or damaged is not done: it runs again. Its
     footer is checked (12 bytes and the footer read per file); with verify, every byte (the
     sha256 of the whole file, which a byte changed in a data page fails)."""
-    from .worker import MEASURED
+    from .run_task import MEASURED
 
     def damaged(run_id: str, entry: dict) -> bool:
         path = directory / "timeseries" / f"{run_id}.parquet"
@@ -537,7 +487,7 @@ def _refresh_metrics(exp: Experiment, directory: Path, journal: dict[str, dict])
     no longer match their seal (a journal edited by hand: ResultsFolder.metric_seal) are
     measured again from their stored series (the simulation itself is not repeated);
     a metric that differs from its series' is said."""
-    from .worker import MEASURED, run_metrics
+    from .run_task import MEASURED, run_metrics
 
     folder = ResultsFolder(directory)
     wanted = asdict(exp.metric_settings)
@@ -587,9 +537,6 @@ def _same_metric(a: Any, b: Any) -> bool:
         return a == b
 
 
-_DONE = object()  # a runner thread's last word
-
-
 class _Tasks:
     """The RunTasks of runs, made one at a time as they are taken (len() without making them)."""
 
@@ -601,155 +548,6 @@ class _Tasks:
 
     def __iter__(self):
         return (task_of(r, self._exp, self._directory) for r in self._runs)
-
-
-def _local_results(tasks: "_Tasks | list[RunTask]", options: CampaignOptions) -> Iterable[RunRecord]:
-    """The runs on local supervised workers, in the order they finish: one thread per
-    worker takes the next task and queues its result (constant work per run, however
-    many runs wait)."""
-    threads = max(1, min(options.workers, len(tasks)))  # never more processes than runs
-    todo, take = iter(tasks), threading.Lock()
-    results: queue.SimpleQueue = queue.SimpleQueue()
-    stopping = threading.Event()
-    mine: list = []  # this campaign's supervisors: another campaign of this process keeps its workers
-
-    def runner() -> None:
-        try:
-            mine.append(thread_supervisor(options.run_memory))
-            while not stopping.is_set():
-                with take:
-                    task = next(todo, None)
-                if task is None:
-                    break
-                results.put(supervised_run(task, options.run_timeout, options.run_memory))
-        except BaseException as exc:  # a bug in the supervision: the campaign stops with it
-            results.put(exc)
-        finally:
-            stop_thread_supervisor()  # also a child started after the stop below
-            results.put(_DONE)
-
-    pool = [threading.Thread(target=runner, name=f"windquad-run-{i}", daemon=True) for i in range(threads)]
-    for t in pool:
-        t.start()
-    try:
-        running, error = threads, None
-        while running:
-            try:
-                item = results.get(timeout=0.5)  # a timeout keeps Ctrl-C deliverable to this thread
-            except queue.Empty:
-                continue
-            if item is _DONE:
-                running -= 1
-            elif isinstance(item, BaseException):
-                error = error or item
-                stopping.set()  # the other threads end their runs in flight, which are still journaled
-            else:
-                yield item
-        if error is not None:
-            raise error
-    finally:
-        stopping.set()
-        # kill the children, so threads blocked on them return at once; again until every thread has
-        # ended: a thread that passed its stop check just before may start a child after the first pass
-        while any(t.is_alive() for t in pool):
-            for sup in list(mine):
-                sup.stop()
-            for t in pool:
-                t.join(0.2)
-
-
-def _dask_client(options: CampaignOptions):
-    """(client, LocalCluster or None); connected before any result is touched."""
-    try:
-        import dask
-        from distributed import Client, LocalCluster
-    except ImportError as exc:
-        raise CampaignError(f"--executor dask needs Dask: pip install 'windquad-cosim[dask]' ({exc})") from None
-
-    # workers must be allowed to start the supervised child processes
-    with dask.config.set({"distributed.worker.daemon": False}):
-        if options.scheduler:
-            try:
-                return Client(options.scheduler, timeout=SCHEDULER_TIMEOUT), None
-            except (OSError, TimeoutError) as exc:
-                raise CampaignError(f"--scheduler {options.scheduler}: no Dask scheduler answered within "
-                                    f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc})") from None
-        # Ctrl-C goes to the whole process group: the workers ignore it (started with SIGINT ignored, so
-        # neither Python nor asyncio installs a handler there) and this process alone stops them, once
-        with _sigint_ignored():
-            cluster = LocalCluster(n_workers=max(1, options.workers), threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-        client = Client(cluster)
-        client.run(_quiet_cancellations)  # our workers: a run cancelled by Ctrl-C is not a warning
-        return client, cluster
-
-
-def _quiet_cancellations() -> None:
-    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    """SIGINT ignored while the block runs (in the main thread; elsewhere nothing changes)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-# A Dask task carries a batch of runs: the scheduler's cost per task (about 1 ms,
-# BENCHMARKS.md) is then a small share of a batch's tens of runs x 10-20 ms, at any
-# cluster size; batches stay small enough that every worker thread gets several.
-MAX_BATCH = 32
-BATCHES_PER_THREAD = 4
-
-
-def batch_size(runs: int, threads: int) -> int:
-    """Runs per Dask task: about BATCHES_PER_THREAD batches per worker thread, at most MAX_BATCH runs."""
-    return max(1, min(MAX_BATCH, math.ceil(runs / max(1, threads * BATCHES_PER_THREAD))))
-
-
-def _dask_results(tasks: list[RunTask], options: CampaignOptions, client) -> Iterable[RunRecord]:
-    """The runs as batches on the cluster. A batch whose worker dies is rescheduled by
-    Dask (its runs run again; their series are rewritten whole); one Dask gives up
-    on (KilledWorker) has each of its runs recorded as crashed: none is lost."""
-    from distributed import as_completed
-
-    threads = sum(client.nthreads().values()) or options.workers
-    size = batch_size(len(tasks), threads)
-    batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-    futures = [client.submit(supervised_batch, b, options.run_timeout, options.run_memory,
-                             key=f"runs-{b[0].run_id}-{len(b)}", pure=False) for b in batches]
-    by_key = {f.key: b for f, b in zip(futures, batches)}
-    for fut in as_completed(futures):
-        try:
-            results = fut.result()
-        except Exception as exc:  # e.g. KilledWorker: the whole Dask worker died, again and again
-            results = [RunRecord.ended(task.run_id, ExitReason.CRASHED,
-                                       f"Dask worker lost: {type(exc).__name__}: {exc}") for task in by_key[fut.key]]
-        for result in results:
-            if isinstance(result, StartFailure):  # the batch's finished runs are journaled first
-                raise WorkerStartError(result.message)
-            yield result
-
-
-def _close_dask(dask_client) -> None:
-    """Close the client and the cluster; what Dask logs about the runs it cancels is noise then."""
-    if dask_client is not None:
-        client, cluster = dask_client
-        quiet = logging.getLogger("distributed")
-        level = quiet.level
-        quiet.setLevel(logging.ERROR)
-        try:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        finally:
-            quiet.setLevel(level)
 
 
 def run_campaign(exp: Experiment, options: CampaignOptions,
@@ -764,23 +562,23 @@ def run_campaign(exp: Experiment, options: CampaignOptions,
     remove_orphans()  # scratch folders of windquad processes that were killed
     lock = folder.lock().acquire()  # before --fresh deletes anything
     try:
-        dask_client = _dask_client(options) if options.executor == "dask" else None  # fails before --fresh too
+        executor = open_executor(options)  # an unreachable scheduler fails before --fresh deletes anything
     except BaseException:
         lock.release()
         raise
     try:
-        return _run_locked(exp, options, directory, dask_client, on_result)
+        return _run_locked(exp, options, directory, executor, on_result)
     finally:
         lock.release()
 
 
-def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask_client,
+def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, executor: Executor,
                 on_result: Callable[[dict], None] | None) -> CampaignResult:
     history = previous_invocations(directory)  # before --fresh deletes the manifest: the history stays
     try:
         journal = _prepare(exp, directory, options)
     except BaseException:
-        _close_dask(dask_client)
+        executor.close()
         raise
     folder = ResultsFolder(directory)
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -796,7 +594,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     # the tasks made as the workers take them (a task holds its run's whole system description)
     tasks = _Tasks(todo, exp, directory)
     of_id = {r.run_id: r for r in todo}
-    results = _dask_results(list(tasks), options, dask_client[0]) if dask_client else _local_results(tasks, options)
+    results = executor.results(tasks)
     lines = None if exp.series else LineJournal(directory / "runs")
     bar = None
     if options.progress and todo:  # a bar on a terminal, a line every 10 % in a log
@@ -848,7 +646,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
         results.close()  # stops the workers at once, also on Ctrl-C
         if lines is not None:
             lines.close()
-        _close_dask(dask_client)
+        executor.close()
         if bar is not None:
             bar.close()
         if ran:  # else the table written above holds every finished run

@@ -99,7 +99,7 @@ class Simulation:
     def __init__(self, spec: SystemSpec, observers: list[Observer] | None = None,
                  manipulators: list[Manipulator] | None = None, record: bool = True,
                  pool: InstancePool | None = None, report: CheckReport | None = None):
-        # a campaign worker passes the check it made of this structure's first run (campaign/worker.py)
+        # a campaign worker passes the check it made of this structure's first run (campaign/run_task.py)
         report = report if report is not None else check_report(spec)
         if report.problems:
             raise SystemDescriptionError(report.problems, spec.source)
