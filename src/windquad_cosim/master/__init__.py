@@ -19,7 +19,9 @@ pyarrow. Never the campaign, study, bench or cli layers, nor `fmubuild`."""
 
 from .execution import (
     AdaptiveRun,
+    AdaptiveStep,
     Estimate,
+    FixedStep,
     Manipulator,
     Observer,
     Recorder,
@@ -27,13 +29,15 @@ from .execution import (
     RunSettings,
     ScheduledSet,
     Simulation,
+    StepControl,
+    Stepped,
     run,
 )
 from .execution.algorithm import Algorithm, GaussSeidel, Jacobi
 from .system import ComponentSpec, Connection, MasterSettings, SystemSpec, load_system, parse_system
 
 __all__ = [
-    "AdaptiveRun", "Algorithm", "ComponentSpec", "Connection", "Estimate", "GaussSeidel", "Jacobi", "Manipulator",
-    "MasterSettings", "Observer", "Recorder", "RunOutcome", "RunSettings", "ScheduledSet", "Simulation",
-    "SystemSpec", "load_system", "parse_system", "run",
+    "AdaptiveRun", "AdaptiveStep", "Algorithm", "ComponentSpec", "Connection", "Estimate", "FixedStep",
+    "GaussSeidel", "Jacobi", "Manipulator", "MasterSettings", "Observer", "Recorder", "RunOutcome", "RunSettings",
+    "ScheduledSet", "Simulation", "StepControl", "Stepped", "SystemSpec", "load_system", "parse_system", "run",
 ]

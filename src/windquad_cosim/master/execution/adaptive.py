@@ -18,7 +18,10 @@ every step_multiple 1, zoh extrapolation, no inputs or outputs other than Float6
 
 Cost: an accepted step of H takes three component steps (one of H, two of H/2) and a state
 save; a rejected one two more. The run's table records every record.interval like a fixed-step
-run; `AdaptiveRun.steps` lists the accepted steps (t, H), `calls` the steps of each FMU."""
+run; `AdaptiveRun.steps` lists the accepted steps (t, H), `calls` the steps of each FMU.
+
+AdaptiveStep is this step control as the execution takes it (step_control.py): it holds
+master.tolerance, error_variables, error_order and step_parameters."""
 
 from __future__ import annotations
 
@@ -30,8 +33,9 @@ import numpy as np
 import pyarrow as pa
 
 from ...errors import ExitReason, FmuError
-from ..system.description import SystemSpec
+from ..system.description import MasterSettings, SystemSpec
 from ..system.names import split_endpoint
+from .step_control import StepControl, Stepped
 
 MAX_HALVINGS = 16
 
@@ -43,7 +47,7 @@ def can_save_state(fmu) -> bool:
                                     or getattr(cs, "canGetAndSetFMUState", False)))
 
 
-def adaptive_problems(spec: SystemSpec, fmus: dict) -> list[str]:
+def adaptive_problems(spec: SystemSpec, fmus: dict, control: "AdaptiveStep") -> list[str]:
     """Why this system cannot step adaptively (empty: it can)."""
     m, out = spec.master, []
     if m.extrapolation != "zoh":
@@ -52,12 +56,12 @@ def adaptive_problems(spec: SystemSpec, fmus: dict) -> list[str]:
             for n, c in spec.components.items() if c.step_multiple != 1]
     out += [f"component '{n}': its FMU cannot get and set its state (canGetAndSetFMUstate): no rollback"
             for n, f in fmus.items() if not can_save_state(f)]
-    for name in m.step_parameters:
+    for name in control.step_parameters:
         comp, param = split_endpoint(name) or (name, "")
         var = fmus[comp].variables.get(param) if comp in fmus else None
         if var is None or var.variability != "tunable":
             out.append(f"master.step_parameters: {name} must be a tunable parameter to follow an adaptive step")
-    if not m.error_variables:
+    if not control.error_variables:
         out.append("master.step_control = adaptive needs master.error_variables (the outputs whose error "
                    "the tolerance bounds, e.g. [\"plant.x\", \"plant.y\"])")
     return out
@@ -75,9 +79,10 @@ class AdaptiveRun:
     seconds: float = 0.0
 
 
-def step_adaptively(sim) -> AdaptiveRun:
+def step_adaptively(sim, control: "AdaptiveStep") -> AdaptiveRun:
     """Advance an initialised Simulation (made with record=False) to its stop time with the
-    adaptive step (see the module docstring); the recording is the returned run's table."""
+    adaptive step of control's settings (see the module docstring); the recording is the
+    returned run's table."""
     t_wall = time.perf_counter()
     spec = sim.spec
     m = spec.master
@@ -91,9 +96,9 @@ def step_adaptively(sim) -> AdaptiveRun:
     try:
         comps = [item.component for item in sim.plan]
         read_rec = sim.reader(names)
-        read_err = sim.reader(list(m.error_variables))
-        params = [(sim.components[c], p) for c, p in (split_endpoint(n) for n in m.step_parameters)]
-        k = m.error_order
+        read_err = sim.reader(list(control.error_variables))
+        params = [(sim.components[c], p) for c, p in (split_endpoint(n) for n in control.step_parameters)]
+        k = control.error_order
 
         def record(t: float) -> None:
             row = np.empty(len(names))
@@ -121,7 +126,7 @@ def step_adaptively(sim) -> AdaptiveRun:
             h = interval / 2 ** j
             states = [c.slave.getFMUState() for c in comps]
             bus = sim.bus.copy()
-            y1 = np.empty(len(m.error_variables))
+            y1 = np.empty(len(control.error_variables))
             y2 = np.empty_like(y1)
             ok = advance(t, h)
             read_err(y1)
@@ -131,7 +136,7 @@ def step_adaptively(sim) -> AdaptiveRun:
             ok = ok and advance(t, h / 2) and advance(t + h / 2, h / 2)
             read_err(y2)
             err = float(np.max(np.abs(y1 - y2))) if ok else math.inf
-            allowed = m.tolerance * h / span
+            allowed = control.tolerance * h / span
             if ok and (err <= allowed or j >= MAX_HALVINGS):
                 out.at_minimum += err > allowed  # the tolerance cannot be met: said (minimum_step_warning)
                 for c, s in zip(comps, states):
@@ -167,15 +172,45 @@ def step_adaptively(sim) -> AdaptiveRun:
     return out
 
 
-def minimum_step_warning(run: AdaptiveRun, spec: SystemSpec) -> str | None:
+def minimum_step_warning(run: AdaptiveRun, spec: SystemSpec, tolerance: float) -> str | None:
     """What a run whose steps fell to the minimum step without meeting the tolerance says; None: none did."""
     if not run.at_minimum:
         return None
-    m = spec.master
     return (f"adaptive step: {run.at_minimum} of {len(run.steps)} steps were accepted at the minimum step "
             f"({float(spec.output_interval) / 2 ** MAX_HALVINGS:g} s, record.interval / 2^{MAX_HALVINGS}) with a "
-            f"local error beyond master.tolerance = {m.tolerance:g}: the tolerance is not met there "
+            f"local error beyond master.tolerance = {tolerance:g}: the tolerance is not met there "
             "(raise it, or record less finely)")
+
+
+@dataclass
+class AdaptiveStep(StepControl):
+    """master.step_control = "adaptive" with its settings (the master table's, by `of`)."""
+
+    tolerance: float = 1e-3                                      # master.tolerance, over the whole run
+    error_variables: list[str] = field(default_factory=list)     # the outputs whose local error it bounds
+    error_order: float = 1.0                                     # p in the step's growth law
+    step_parameters: list[str] = field(default_factory=list)     # tunable parameters that follow the step
+
+    name = "adaptive"
+    records = False  # it records every record.interval itself
+    no_estimate = "an adaptive run has no error estimate (it bounds its own local error)"
+    loop_reason = "master.step_control = adaptive (step doubling with rollback: the Python loop)"
+
+    @classmethod
+    def of(cls, master: MasterSettings) -> "AdaptiveStep":
+        return cls(master.tolerance, list(master.error_variables), master.error_order, list(master.step_parameters))
+
+    def settings(self) -> dict:
+        return {"step_control": self.name, "tolerance": self.tolerance, "error_variables": list(self.error_variables),
+                "error_order": self.error_order, "step_parameters": list(self.step_parameters)}
+
+    def problems(self, spec: SystemSpec, fmus: dict) -> list[str]:
+        return adaptive_problems(spec, fmus, self)
+
+    def advance(self, sim, progress=None) -> Stepped:
+        run = step_adaptively(sim, self)
+        floor = minimum_step_warning(run, sim.spec, self.tolerance)
+        return Stepped(ExitReason(run.status), run.message, run.table, warnings=[floor] if floor else [], adaptive=run)
 
 
 def _table(spec: SystemSpec, fmus: dict, names: list[str], times: list[float], rows: list[np.ndarray],
