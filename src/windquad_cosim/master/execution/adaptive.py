@@ -35,16 +35,10 @@ import pyarrow as pa
 from ...errors import ExitReason, FmuError
 from ..system.description import MasterSettings, SystemSpec
 from ..system.names import split_endpoint
+from .coupling import can_save_state
 from .step_control import StepControl, Stepped
 
 MAX_HALVINGS = 16
-
-
-def can_save_state(fmu) -> bool:
-    """Whether the FMU can get and set its state (canGetAndSetFMUstate / canGetAndSetFMUState)."""
-    cs = fmu.md.coSimulation
-    return bool(cs is not None and (getattr(cs, "canGetAndSetFMUstate", False)
-                                    or getattr(cs, "canGetAndSetFMUState", False)))
 
 
 def adaptive_problems(spec: SystemSpec, fmus: dict, control: "AdaptiveStep") -> list[str]:

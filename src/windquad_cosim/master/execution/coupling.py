@@ -39,7 +39,6 @@ from ..fmi.types import FLOAT64_NAMES
 from ..system.description import MasterSettings, SystemSpec
 from ..system.ordering import topological, variable_graph
 from ..system.tearing import Loop
-from .adaptive import can_save_state
 from .algorithm import PlanItem, StepEnd
 
 SLOW_ITERATIONS = 20  # a point that needs more is reported as converging slowly
@@ -92,6 +91,14 @@ class _Ended(Exception):
     def __init__(self, end: StepEnd):
         super().__init__(end.message)
         self.end = end
+
+
+def can_save_state(fmu) -> bool:
+    """Whether the FMU can get and set its state (canGetAndSetFMUstate / canGetAndSetFMUState):
+    what a step redone here and the adaptive step's rollback need."""
+    cs = fmu.md.coSimulation
+    return bool(cs is not None and (getattr(cs, "canGetAndSetFMUstate", False)
+                                    or getattr(cs, "canGetAndSetFMUState", False)))
 
 
 def step_problems(spec: SystemSpec, fmus: dict) -> list[str]:

@@ -23,7 +23,6 @@ from ...errors import ExitReason
 
 if TYPE_CHECKING:
     from ..system.description import MasterSettings, SystemSpec
-    from .adaptive import AdaptiveRun
     from .simulation import Simulation
 
 
@@ -36,7 +35,7 @@ class Stepped:
     message: str = ""
     table: pa.Table | None = None             # the recording; None: the Simulation's
     warnings: list[str] = field(default_factory=list)
-    adaptive: "AdaptiveRun | None" = None     # an adaptive run's accepted and rejected steps
+    adaptive: Any = None                      # an adaptive run's AdaptiveRun: its accepted and rejected steps
 
 
 class StepControl:
