@@ -148,7 +148,7 @@ def test_compare_two_runs_and_two_campaigns(campaign, tmp_path):
     result = invoke("compare", campaign, other)
     assert result.exit_code == 0, result.output
     assert "joined on: controller.fmu, wind.w0_x; 4 shared points, 0 runs only in A, 0 only in B" in result.output
-    assert "overrides.controller.K_p_x: <absent> -> 1.5" in result.output
+    assert "controller.K_p_x: 1.0 -> 1.5 (--set on B)" in result.output
     assert invoke("compare", campaign, tmp_path / "nowhere").exit_code == 2
 
 

@@ -1,0 +1,39 @@
+"""The units of a campaign's columns, as runs.parquet's field metadata carries them
+(campaign/columns.py): what the reports and `compare` put on axes and in headers.
+
+    column_units(results_dir) -> {column: unit}   ("-" for a column without one)
+    labelled(name, units) -> "name [unit]", or the name alone when it has no unit"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..campaign.metrics import METRICS
+from ..campaign.results_folder import ResultsFolder
+from ..master.execution import NO_UNIT, describe_columns
+
+# the metrics' own table: the fallback for a runs.parquet written before field metadata
+METRIC_UNITS = {m.name: NO_UNIT if m.unit == "1" else m.unit for m in METRICS}
+
+
+def column_units(results_dir: Path) -> dict[str, str]:
+    """Every column of results_dir/runs.parquet with its unit; a metric the file gives no
+    unit takes campaign/metrics.py's."""
+    path = ResultsFolder(results_dir).runs_path
+    try:
+        columns = describe_columns(pq.read_schema(path))
+    except (OSError, ValueError, pa.ArrowException):
+        columns = []  # the report names an unreadable file itself; units are a nicety here
+    units = {c["column"]: c["unit"] for c in columns if c["unit"]}
+    for name, unit in METRIC_UNITS.items():
+        units.setdefault(name, unit)
+    return {c: NO_UNIT if u == "1" else u for c, u in units.items()}
+
+
+def labelled(name: str, units: Mapping[str, str]) -> str:
+    unit = units.get(name, NO_UNIT)
+    return name if unit in ("", NO_UNIT) else f"{name} [{unit}]"
