@@ -22,6 +22,7 @@ from windquad_cosim.study.report import MAIN_METRICS, write_report
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SWEPT = ["controller.sliding", "controller.K_s_x"]
 FAILED_MESSAGE = "|x| > 1e6 m at t=3.21 s"
+MAPS = len(MAIN_METRICS)  # a grid of two keys: a 2-D map per main metric
 
 
 def series(run_id: str, k_s: float, sliding: bool, stop: float = 10.0, partial: bool = False) -> pd.DataFrame:
@@ -96,11 +97,12 @@ def test_report_files_self_contained_and_complete(tmp_path):
     assert 'src="http' not in page and "<script" not in page and "<link" not in page
     srcs = images(page)
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
-    # 2 swept parameters -> 2 metric figures; 3 completed runs selected by default -> 3 run figures
-    assert len(srcs) == 5
+    # a 2 x 2 grid -> a map per main metric; 2 swept parameters -> 2 metric figures; the best, the median
+    # and the worst of the 3 completed runs -> 3 run figures
+    assert len(srcs) == MAPS + 2 + 3
     png = base64.b64decode(srcs[0].split(",", 1)[1])
     assert png.startswith(PNG_SIGNATURE)
-    assert len(re.findall(r"!\[[^\]]*\]\(report_files/[^)]+\.png\)", md)) == 5
+    assert len(re.findall(r"!\[[^\]]*\]\(report_files/[^)]+\.png\)", md)) == MAPS + 2 + 3
 
     for text in (page, md):
         for rid in runs["run_id"]:
@@ -131,7 +133,7 @@ def test_manifest_selected_runs_honoured(tmp_path):
     assert f"run id: {ids[0]}" not in md and f"run id: {ids[1]}" not in md
     assert "No figure: no time series recorded" in md
     assert sorted(p.name for p in (res / "report_files").glob("run_*.png")) == [f"run_{ids[2]}.png"]
-    assert len(images(html_path.read_text())) == 2 + 1
+    assert len(images(html_path.read_text())) == MAPS + 2 + 1
 
 
 def test_selected_count_and_partial_series(tmp_path):
@@ -140,8 +142,9 @@ def test_selected_count_and_partial_series(tmp_path):
     failed_id = runs["run_id"].iloc[3]
     series(failed_id, 0.5, True, partial=True).to_parquet(res / "timeseries" / f"{failed_id}.parquet")
     _, html_path = write_report(res, selected=1)
-    assert len(images(html_path.read_text())) == 2 + 1
-    assert sorted(p.name for p in (res / "report_files").glob("run_*.png")) == [f"run_{runs['run_id'][0]}.png"]
+    assert len(images(html_path.read_text())) == MAPS + 2 + 1
+    median = runs[runs.status == "completed"].sort_values("rms_pos_error_ss").run_id.iloc[1]  # of three
+    assert sorted(p.name for p in (res / "report_files").glob("run_*.png")) == [f"run_{median}.png"]
 
     manifest = json.loads((res / "manifest.json").read_text())
     manifest["selected_runs"] = [failed_id]
@@ -156,7 +159,7 @@ def test_without_manifest_swept_from_varying_columns(tmp_path):
     md_path, html_path = write_report(tmp_path / "res", selected=0)
     md = md_path.read_text()
     assert "`controller.sliding`" in md and "`controller.K_s_x`" in md and "`wind.a_x`" not in md
-    assert len(images(html_path.read_text())) == 2
+    assert len(images(html_path.read_text())) == MAPS + 2
 
 
 def test_main_metrics_are_metrics():
@@ -190,7 +193,7 @@ def test_cli_report(tmp_path, monkeypatch, capsys):
     result = CliRunner().invoke(report, [str(tmp_path / "res"), "--selected", "2"])
     assert result.exit_code == 0, result.output
     assert "report.html" in result.output
-    assert len(images((tmp_path / "res" / "report.html").read_text())) == 2 + 2
+    assert len(images((tmp_path / "res" / "report.html").read_text())) == MAPS + 2 + 2
     (tmp_path / "empty").mkdir()  # through the installed entry point, which reports a StudyError
     monkeypatch.setattr(sys, "argv", ["windquad", "report", str(tmp_path / "empty")])
     with pytest.raises(SystemExit) as stopped:

@@ -12,8 +12,9 @@ from .options import ResultsDir
 @click.command()
 @click.argument("results_dir", type=ResultsDir("runs.parquet"))
 @click.option("--selected", type=click.IntRange(min=0), default=None, metavar="N",
-              help="Draw time series for the first N completed runs (default 4, at most 8) "
-                   "when manifest.json lists no selected_runs.")
+              help="Draw time series for N completed runs spread over the ranking by the tracking error "
+                   "(default 3: the best, the median and the worst; at most 8) when manifest.json "
+                   "lists no selected_runs.")
 @click.option("--force", is_flag=True, help="Draw the report even when its inputs have not changed.")
 def report(results_dir: Path, selected: int | None, force: bool) -> None:
     """Write the report of a campaign.

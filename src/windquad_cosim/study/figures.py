@@ -68,14 +68,16 @@ def _no_data(ax, text: str = "no data") -> None:
 
 
 def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: dict[str, str],
-                  group: str | None = None) -> Figure:
+                  group: str | None = None, order: list | None = None, xlabel: str | None = None) -> Figure:
     """One panel per metric against param (completed runs); titles: the panel title of each metric.
 
     group: a column (a swept FMU: the controller) drawn as one series per value, each in its
-    colour, side by side on a categorical axis. A panel says how many runs have no value."""
+    colour, side by side on a categorical axis. A panel says how many runs have no value.
+    order: param's values as categories in this order (a design key of several columns, its
+    values as '(a, b)' labels); xlabel: the x axis' label (default: param)."""
     ncols = min(4, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    long_ticks = param.endswith(".fmu")  # FMU names: rotated tick labels need room below
+    long_ticks = param.endswith(".fmu") or bool(order)  # rotated tick labels need room below
     legend_room = 0.4 if group and group != param else 0.0
     height = (2.7 + (0.6 if long_ticks else 0)) * nrows + 0.6 + legend_room
     fig = Figure(figsize=(3.3 * ncols, height), dpi=DPI)
@@ -85,9 +87,9 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
     s = done[param]
     keep = ~s.map(is_missing)
     s = s[keep]
-    categorical = is_categorical(s) or param.endswith(".fmu")
+    categorical = is_categorical(s) or param.endswith(".fmu") or bool(order)
     if categorical:
-        cats = _categories(s)
+        cats = [v for v in order if v in set(s)] if order else _categories(s)
         pos = {c: i for i, c in enumerate(cats)}
         x = s.map(pos).to_numpy(dtype=float)
     else:
@@ -132,12 +134,12 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
                     bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
         if categorical:
             ax.set_xticks(range(len(cats)), [fmu_name(c) if param.endswith(".fmu") else fmt(c) for c in cats],
-                          rotation=30 if param.endswith(".fmu") else 0, ha="right" if param.endswith(".fmu")
-                          else "center")
+                          rotation=(90 if order and len(cats) > 6 else 30) if long_ticks else 0,
+                          ha="right" if long_ticks and not (order and len(cats) > 6) else "center")
             ax.set_xlim(-0.5, len(cats) - 0.5)
         elif log_x:
             ax.set_xscale("log")
-        ax.set_xlabel(param, fontsize=8)
+        ax.set_xlabel(xlabel or param, fontsize=8)
     for ax in axes[len(metrics):]:
         ax.set_visible(False)
     if group:
@@ -150,7 +152,7 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
                    bbox_to_anchor=(0.5, 1 - 0.42 / height), frameon=False)
     note = ("; a short bar: median per value" if group else ", orange: median per value") if repeated else ""
     note += f"; one colour per {group}" if group else ""
-    fig.suptitle(f"Metrics against {param} ({len(s)} completed runs{note})", fontsize=11)
+    fig.suptitle(f"Metrics against {xlabel or param} ({len(s)} completed runs{note})", fontsize=11)
     return fig
 
 

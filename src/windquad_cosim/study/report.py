@@ -7,9 +7,11 @@ runs.parquet (one row per run), manifest.json (the swept keys, the selected runs
 the campaign was run) and timeseries/<run_id>.parquet (the recorded series of a run).
 
 Both files carry the same content, one function per section: the campaign, how to
-reproduce it, the run table, a comparison table per swept FMU, one figure per swept
-parameter (every main metric against it, completed runs only), and for a few selected
-runs the figures the paper shows (docs/model.md section 5), then notes on the input.
+reproduce it, the run table, a comparison table per swept FMU, for a grid a 2-D map per
+metric (study/maps.py), one figure per design axis (every main metric against it,
+completed runs only; linked keys are one axis, study/axes.py), and for the best, the
+median and the worst run by the tracking error (or the runs the experiment selects) the
+figures the paper shows (docs/model.md section 5), then notes on the input.
 
 The blocks and their rendering are in study/document.py, the figures in
 study/figures.py; the Markdown refers to the PNGs written to results_dir/report_files/."""
@@ -24,11 +26,15 @@ import pandas as pd
 from ..campaign.metrics import METRICS, MetricSettings
 from ..campaign.results_folder import ResultsFolder
 from ..errors import ResultsError
+from .axes import Axis, design_axes, is_grid
 from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
 from .figures import fmu_name, is_categorical, metric_figure, run_figure
+from .maps import map_axes, map_figure
+from .selection import ranking_metric, representative
 from .sensitivity_report import sensitivity_section
 from .stamps import manifest_view
 from .tune_report import tune_section
+from .units import column_units, labelled
 
 MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "final_wind_estimate_error",
@@ -46,7 +52,7 @@ STATUS_ORDER = ("completed", "diverged", "discarded", "error", "invalid", "crash
 BOOKKEEPING = ("run_id", "index", "status", "message", "notes", "replicate",
                "wall_time_s", "setup_s", "init_s", "step_s", "write_s")
 
-DEFAULT_SELECTED = 4
+DEFAULT_SELECTED = 3  # best, median and worst
 MAX_SELECTED = 8
 MAX_TABLE_ROWS = 50
 MAX_MESSAGE = 160
@@ -63,6 +69,8 @@ class _Campaign:
     swept: list[str]                # swept keys that have a column
     metrics: list[str]              # main metrics that have a column
     notes: list[str]                # problems of the input, listed at the end
+    units: dict[str, str]           # of runs.parquet's columns (its field metadata)
+    axes: list[Axis]                # the design's axes: a key with its linked columns is one
 
     @property
     def name(self) -> str:
@@ -85,7 +93,9 @@ def _read_campaign(results_dir: Path) -> _Campaign:
     missing_metrics = [m for m in MAIN_METRICS if m not in runs.columns]
     if missing_metrics:
         notes.append(f"metric column(s) not in runs.parquet: {', '.join(missing_metrics)}")
-    return _Campaign(results_dir, runs, manifest, swept, metrics, notes)
+    units = column_units(results_dir)
+    return _Campaign(results_dir, runs, manifest, swept, metrics, notes, units,
+                     design_axes(manifest, runs, swept, units))
 
 
 def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
@@ -210,7 +220,9 @@ def _campaign_section(c: _Campaign) -> list[Block]:
     blocks.append(Para(f"{len(runs)} runs: " + ", ".join(f"{counts[s]} {s}" for s in order) + "."))
     facts = []
     if c.swept:
-        facts.append("swept parameters: " + ", ".join(f"`{k}`" for k in c.swept))
+        facts.append("swept parameters: " + "; ".join(f"`{a.name}`" for a in c.axes)
+                     + (" (a parenthesis: swept together; =: linked, the same values)"
+                        if any(a.linked or not a.single for a in c.axes) else ""))
     else:
         facts.append("swept parameters: none (a single configuration)")
     if "replicate" in runs.columns and runs["replicate"].nunique() > 1:
@@ -380,33 +392,57 @@ def _metrics_section(c: _Campaign) -> list[Block]:
     if not c.metrics:
         return blocks + [Para("runs.parquet has none of the main metrics.")]
     blocks.append(Para(f"Completed runs only ({len(done)}); every point is a run, replicates included."))
-    titles = {m: _label(m) for m in c.metrics}
+    titles = {m: labelled(m, c.units) for m in c.metrics}
     group = next((k for k in c.swept if k.endswith(".fmu")), None)  # a controller comparison: one series each
     if group:
         who = "controller" if group == "controller.fmu" else f"`{group}`"
         blocks.append(Para(f"One colour per {who}; integer codes and values with few levels on categorical "
                            "axes, each FMU's points side by side."))
-    for i, param in enumerate(c.swept):
-        blocks.append(Heading(3, param))
-        png = figure_png(metric_figure(done, param, c.metrics, titles, group=group))
-        blocks.append(Image(png, f"metrics_{i:02d}_{_safe(param)}.png", f"metrics against {param}"))
+    for i, axis in enumerate(c.axes):
+        blocks.append(Heading(3, axis.name))
+        column = axis.columns[0] if axis.single else axis.name
+        frame = done if axis.single else done.assign(**{column: axis.labels(done)})
+        png = figure_png(metric_figure(frame, column, c.metrics, titles, group=group, order=axis.order or None,
+                                       xlabel=axis.axis_label))
+        blocks.append(Image(png, f"metrics_{i:02d}_{_safe(axis.name)}.png", f"metrics against {axis.name}"))
+    return blocks
+
+
+def _maps_section(c: _Campaign) -> list[Block]:
+    """A grid over two or more design axes: every main metric as a 2-D map."""
+    done = c.done
+    if len(c.axes) < 2 or done.empty or not c.metrics or not is_grid(c.runs, c.axes):
+        return []
+    x, y, facet, rest = map_axes(c.axes, c.runs)
+    where = f", one panel per value of `{facet.name}`" if facet else ""
+    folded = f"; each cell the median over `{'`, `'.join(a.name for a in rest)}`" if rest else ""
+    blocks: list[Block] = [Heading(2, "Maps over the grid"),
+                           Para(f"Each metric over `{x.name}` and `{y.name}`{where}{folded}: a cell is a design "
+                                "point, its colour and the number in it the metric of its completed run (the "
+                                "median when it has several); one colour scale per metric.")]
+    for i, metric in enumerate(c.metrics):
+        label = labelled(metric, c.units)
+        png = figure_png(map_figure(done, x, y, facet, metric, label, rest))
+        blocks.append(Image(png, f"map_{i:02d}_{_safe(metric)}.png", f"{metric} over {x.name} and {y.name}"))
     return blocks
 
 
 def _selected_section(c: _Campaign, selected: int | None) -> list[Block]:
-    """The time series of a few runs: those manifest.json selects, else the first completed."""
-    ids, how = _selected_ids(c.runs, c.manifest, selected, c.notes)
-    blocks: list[Block] = [Heading(2, "Selected runs"), Para(f"Time series of {how}." if ids else "No run selected.")]
+    """The time series of a few runs: those manifest.json selects, else the best, the median and
+    the worst by a metric (study/selection.py)."""
+    picked, how = _selected_ids(c, selected)
+    blocks: list[Block] = [Heading(2, "Selected runs"),
+                           Para(f"Time series of {how}." if picked else "No run selected.")]
     by_id = c.runs.set_index("run_id", drop=False)
-    for rid in ids:
+    for rid, place in picked:
         row = by_id.loc[rid]
         if isinstance(row, pd.DataFrame):  # a duplicated run_id: take its first row
             row = row.iloc[0]
-        blocks += _selected_run(c, rid, row)
+        blocks += _selected_run(c, rid, row, place)
     return blocks
 
 
-def _selected_run(c: _Campaign, rid: str, row: pd.Series) -> list[Block]:
+def _selected_run(c: _Campaign, rid: str, row: pd.Series, place: str = "") -> list[Block]:
     facts = [f"status: {row['status']}" + (f" ({_short(row['message'])})" if row["message"] else "")]
     if c.swept:
         facts.append(_swept_text(row, c.swept))
@@ -414,11 +450,11 @@ def _selected_run(c: _Campaign, rid: str, row: pd.Series) -> list[Block]:
         facts.append(", ".join(f"{m} = {fmt(row[m])}" for m in c.metrics))
     name = run_name(row, c.swept, c.manifest)
     facts.append(f"run id: {rid}")
-    blocks: list[Block] = [Heading(3, name), Bullets(facts)]
+    blocks: list[Block] = [Heading(3, f"{place}: {name}" if place else name), Bullets(facts)]
     df, why = _read_series(c.results_dir, rid)
     if df is None:
         return blocks + [Para(f"No figure: {why}.")]
-    title = name + (f" ({row['status']})" if row["status"] != "completed" else "")
+    title = (f"{place}: " if place else "") + name + (f" ({row['status']})" if row["status"] != "completed" else "")
     if c.swept:
         parts = [f"{k} = {_value(row, k)}" for k in c.swept]
         title += "\n" + "\n".join(", ".join(parts[i:i + 3]) for i in range(0, len(parts), 3))
@@ -427,26 +463,35 @@ def _selected_run(c: _Campaign, rid: str, row: pd.Series) -> list[Block]:
     return blocks + [Image(png, f"run_{rid}.png", f"time series of run {rid}")]
 
 
-def _selected_ids(runs: pd.DataFrame, manifest: dict, selected: int | None, notes: list[str]) -> tuple[list[str], str]:
+def _selected_ids(c: _Campaign, selected: int | None) -> tuple[list[tuple[str, str]], str]:
+    """[(run_id, its place in the ranking or '')] and how they were chosen."""
+    runs, notes = c.runs, c.notes
     known = set(runs["run_id"])
-    from_manifest = manifest.get("selected_runs")
+    from_manifest = c.manifest.get("selected_runs")
     if from_manifest is not None:
         ids = [str(r) for r in from_manifest]
         unknown = [r for r in ids if r not in known]
         if unknown:
             notes.append(f"selected run(s) not in runs.parquet: {', '.join(unknown)}")
-        ids = list(dict.fromkeys(r for r in ids if r in known))
+        picked = [(r, "") for r in dict.fromkeys(r for r in ids if r in known)]
         how = "the runs manifest.json selects"
     else:
-        n = DEFAULT_SELECTED if selected is None else selected
-        ids = runs.loc[runs["status"] == "completed", "run_id"].tolist()[:n]
-        how = f"the first {len(ids)} completed run{'s' if len(ids) != 1 else ''} in design order"
-        if len(ids) < n:
+        n = min(DEFAULT_SELECTED if selected is None else selected, MAX_SELECTED)
+        metric = ranking_metric(runs, c.metrics)
+        if metric is None:  # no metric to rank by: the first completed
+            picked = [(r, "") for r in runs.loc[runs["status"] == "completed", "run_id"].tolist()[:n]]
+            how = f"the first {len(picked)} completed run{'s' if len(picked) != 1 else ''} (no metric to rank by)"
+        else:
+            picked = representative(runs, metric, n)
+            ranked = int(pd.to_numeric(c.done[metric], errors="coerce").notna().sum())
+            how = (f"{len(picked)} of the {ranked} completed runs with a value of `{labelled(metric, c.units)}`, "
+                   f"chosen by it: " + ", ".join(dict.fromkeys(p for _, p in picked)) + " (lowest is best)")
+        if len(picked) < n:
             how += f" ({n} asked for)"
-    if len(ids) > MAX_SELECTED:
-        notes.append(f"{len(ids)} runs selected; drawing the first {MAX_SELECTED}.")
-        ids = ids[:MAX_SELECTED]
-    return ids, how
+    if len(picked) > MAX_SELECTED:
+        notes.append(f"{len(picked)} runs selected; drawing the first {MAX_SELECTED}.")
+        picked = picked[:MAX_SELECTED]
+    return picked, how
 
 
 def _tau_max(row: pd.Series) -> tuple[float | None, str]:
@@ -472,6 +517,7 @@ def _build(results_dir: Path, selected: int | None) -> tuple[str, list[Block]]:
     blocks += _reproduce_section(c)
     blocks += _runs_section(c)
     blocks += _comparison_sections(c)
+    blocks += _maps_section(c)
     blocks += _metrics_section(c)
     blocks += sensitivity_section(results_dir)  # after `windquad sensitivity`
     blocks += tune_section(results_dir)  # of a `windquad tune` folder
@@ -484,7 +530,8 @@ def write_report(results_dir: Path, selected: int | None = None) -> tuple[Path, 
     """Write results_dir/report.md (figures in results_dir/report_files/) and a
     self-contained results_dir/report.html; return both paths.
 
-    `selected`: how many completed runs get time-series figures (default 4, at most 8)
+    `selected`: how many completed runs get time-series figures (default 3: the best, the median
+    and the worst by the tracking error, at most 8)
     when manifest.json does not list `selected_runs`; the manifest's list wins."""
     results_dir = Path(results_dir)
     if selected is not None and selected < 0:

@@ -36,3 +36,37 @@ def one_completed(runs: pd.DataFrame, where: dict, source: Path) -> pd.Series:
     if len(found) != 1:
         raise StudyError(f"{source}: {len(found)} completed runs match {where}, expected one")
     return found.iloc[0]
+
+
+# the metric the report ranks runs by when the campaign names none: the tracking error after the transient
+RANKING_METRICS = ("rms_pos_error_ss", "rms_pos_error", "max_pos_error_ss")
+
+
+def ranking_metric(runs: pd.DataFrame, metrics: list[str]) -> str | None:
+    """The first of RANKING_METRICS, then of `metrics`, that some completed run has a value of."""
+    done = runs[runs["status"] == "completed"]
+    for metric in [*RANKING_METRICS, *metrics]:
+        if metric in done.columns and pd.to_numeric(done[metric], errors="coerce").notna().any():
+            return metric
+    return None
+
+
+def representative(runs: pd.DataFrame, metric: str, count: int) -> list[tuple[str, str]]:
+    """`count` completed runs spread over the ranking by `metric` (lowest first), each with its
+    place: (run_id, 'best' | 'median' | 'worst' | 'Nth percentile'); 3 gives best, median, worst."""
+    done = runs[runs["status"] == "completed"]
+    ranked = done.assign(_v=pd.to_numeric(done[metric], errors="coerce")).dropna(subset=["_v"])
+    ranked = ranked.sort_values("_v", kind="stable")["run_id"].tolist()
+    if not ranked or count < 1:
+        return []
+    n = len(ranked)
+    if count == 1:
+        return [(ranked[(n - 1) // 2], "median")]
+    picked: dict[str, str] = {}
+    for i in range(min(count, n)):
+        share = i / (min(count, n) - 1)
+        position = round(share * (n - 1))
+        place = ("best" if i == 0 else "worst" if share == 1 else "median" if share == 0.5
+                 else f"{round(100 * share)}th percentile")
+        picked.setdefault(ranked[position], place)
+    return list(picked.items())
