@@ -15,6 +15,7 @@ from pathlib import PurePath
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter
 
 from ..campaign.metrics import wrap
@@ -61,6 +62,34 @@ def _categories(s: pd.Series) -> list:
 
 # tick labels without a separate offset or power-of-ten text (it would collide with titles)
 COMPACT = FuncFormatter(lambda v, _pos: "0" if v == 0 else f"{v:.4g}")
+
+
+def legend_outside(ax, **kw) -> None:
+    """The axes' legend to its right, outside the data (the figure's layout makes room)."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False, **kw)
+
+
+# a trajectory whose extents differ more than this is drawn with axes not to scale (said on them)
+MAX_EQUAL_RATIO = 4.0
+
+
+def plane_axes(ax, x_extent: float, y_extent: float, xlabel: str, ylabel: str, fontsize: float | None = 8) -> str:
+    """Equal axes for a trajectory of comparable extents; for a long flat one (720 m x 20 m)
+    each axis at its own scale, said on the y axis, so the deviation shows. Returns the title note."""
+    ax.set_xlabel(xlabel, fontsize=fontsize)
+    wide = max(x_extent, y_extent) > MAX_EQUAL_RATIO * max(min(x_extent, y_extent), 1e-9)
+    if wide:
+        ax.set_ylabel(f"{ylabel}, not to scale with x", fontsize=fontsize)
+        return "axes not to scale"
+    ax.set_ylabel(ylabel, fontsize=fontsize)
+    ax.set_aspect("equal", adjustable="datalim")
+    return "equal axes"
+
+
+def _extent(*arrays) -> float:
+    values = np.concatenate([np.asarray(a, dtype=float) for a in arrays if a is not None] or [np.zeros(1)])
+    values = values[np.isfinite(values)]
+    return float(values.max() - values.min()) if values.size else 0.0
 
 
 def _no_data(ax, text: str = "no data") -> None:
@@ -176,7 +205,7 @@ def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel:
         ax.set_title(f"{title} ({', '.join(absent)}: not recorded)", fontsize=9)
     for v, label, kw in drawn:
         ax.plot(t, v, label=label, lw=1.1, **kw)
-    ax.legend(fontsize=7, loc="best")
+    legend_outside(ax)
 
 
 def _error_plane(ax, t, x, y, xd, yd) -> None:
@@ -199,21 +228,18 @@ def _error_plane(ax, t, x, y, xd, yd) -> None:
     ax.axvline(0, color="0.5", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")
     ax.figure.colorbar(points, ax=ax, label="time [s]", fraction=0.05, pad=0.02)
-    ax.legend(fontsize=7, loc="best")
+    # below the axes: the colour bar is to their right
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
 
 
 def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
     """The time series of one run; a series not recorded is said so in its panel."""
-    fig = Figure(figsize=(11, 15), dpi=DPI)
-    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.07, right=0.985, bottom=0.035,
-                          top=0.925, hspace=0.42, wspace=0.2)
+    fig = Figure(figsize=(13.5, 15), dpi=DPI, layout="constrained")
+    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1])
     t = df["time"].to_numpy(dtype=float)
     x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
 
     ax = fig.add_subplot(gs[0, 0])
-    ax.set_title("trajectory in the plane (equal axes)", fontsize=9)
-    ax.set_xlabel("x (east) [m]", fontsize=8)
-    ax.set_ylabel("y (north) [m]", fontsize=8)
     ax.tick_params(labelsize=8)
     ax.grid(True, alpha=0.3)
     if xd is not None and yd is not None:
@@ -221,9 +247,10 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
     if x is not None and y is not None:
         ax.plot(x, y, color="C0", lw=1.2, label="quadrotor (x, y)")
         ax.plot(x[:1], y[:1], "o", color="C0", ms=4, label="start")
+    scale = plane_axes(ax, _extent(x, xd), _extent(y, yd), "x (east) [m]", "y (north) [m]")
+    ax.set_title(f"trajectory in the plane ({scale})", fontsize=9)
     if ax.lines:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7, loc="best")
+        legend_outside(ax)
     else:
         _no_data(ax, "not recorded")
     _error_plane(fig.add_subplot(gs[0, 1]), t, x, y, xd, yd)
@@ -264,7 +291,7 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
         for sign in (1, -1):
             ax.axhline(sign * tau_max, color="C3", lw=0.8, ls=":",
                        label=f"\u00b1tau_max = {tau_max:g}{tau_max_note}" if sign > 0 else None)
-        ax.legend(fontsize=7, loc="best")
+        legend_outside(ax)
 
     fig.suptitle(title, fontsize=11)
     return fig
@@ -411,9 +438,10 @@ def overlay_figure(series: dict[str, pd.DataFrame], title: str, variables: list[
         for i, (label, df) in enumerate(series.items()):
             if {"plant.x", "plant.y"} <= set(df.columns):
                 ax.plot(df["plant.x"], df["plant.y"], color=f"C{i % 10}", lw=1.1, label=label)
-        ax.set(xlabel="x [m]", ylabel="y [m]", title="trajectory (equal axes)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7)
+        xs = [df[c] for df in series.values() for c in ("plant.x", "reference.x_d") if c in df.columns]
+        ys = [df[c] for df in series.values() for c in ("plant.y", "reference.y_d") if c in df.columns]
+        scale = plane_axes(ax, _extent(*xs), _extent(*ys), "x [m]", "y [m]", fontsize=None)
+        ax.set_title(f"trajectory ({scale})")
         ax.grid(alpha=0.3)
         ax = fig.add_subplot(gs[0, 1])
         for i, (label, df) in enumerate(series.items()):
@@ -447,7 +475,12 @@ def overlay_figure(series: dict[str, pd.DataFrame], title: str, variables: list[
             _no_data(ax, "not recorded")
         elif name.startswith("controller.w_hat_"):
             ax.set_title(f"{label} (dotted: the wind)")
-        if drawn and len(series) > 1:
-            ax.legend(fontsize=7)
+    # one legend for the figure, below it: every panel draws the runs in the same colours
+    handles = [Line2D([], [], color=f"C{i % 10}", lw=1.5, label=run) for i, run in enumerate(series)]
+    if plane:
+        handles.insert(0, Line2D([], [], color="0.35", ls="--", lw=1, label="reference"))
+    longest = max(len(h.get_label()) for h in handles)
+    fig.legend(handles=handles, loc="outside lower center", ncol=max(1, min(3, len(handles), 120 // (longest + 8))),
+               fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig

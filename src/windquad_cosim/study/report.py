@@ -19,13 +19,14 @@ study/figures.py; the Markdown refers to the PNGs written to results_dir/report_
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 
 import pandas as pd
 
 from ..campaign.metrics import METRICS, MetricSettings
 from ..campaign.results_folder import ResultsFolder
 from ..errors import ResultsError
+from ..paths import project_root
 from .axes import Axis, design_axes, is_grid
 from .document import Block, Bullets, Code, Heading, Image, Para, Table, figure_png, fmt, is_missing, write_document
 from .figures import fmu_name, is_categorical, metric_figure, run_figure
@@ -275,10 +276,28 @@ def _reproduce_section(c: _Campaign) -> list[Block]:
         Para("The same run-campaign command again picks up where a campaign stopped and runs nothing that is "
              "done: runs are identified by a hash of their content (run_id). `windquad rerun` reproduces one "
              "run from its row and journal alone and compares its series with the stored one exactly.")]
-    if (c.results_dir.parent / "reproduction.html").is_file() or c.name in REPRODUCTION_CAMPAIGNS:
-        blocks.append(Para("This campaign is part of the paper reproduction: "
-                           "[reproduction.html](../reproduction.html) (`make run-campaign`)."))
-    return blocks
+    return blocks + _reproduction_note(c)
+
+
+def _reproduction_note(c: _Campaign) -> list[Block]:
+    """The reproduction's sentence, only for a campaign of the project's own reproduction
+    experiment (experiments/<name>.toml of REPRODUCTION_CAMPAIGNS), never a user's campaign
+    that sits beside it or shares a name; changed by --set or --controller, it says so."""
+    source = PurePath(str(c.manifest.get("experiment") or ""))
+    ours = project_root() / "experiments" / f"{c.name}.toml"
+    if c.name not in REPRODUCTION_CAMPAIGNS or source.name != ours.name or source.parent.name != "experiments" \
+            or not ours.is_file() or (source.is_absolute() and Path(source) != ours):
+        return []
+    changes = [f"`{k} = {v}`" for k, v in (c.manifest.get("overrides") or {}).items()]
+    if isinstance(c.manifest.get("controller"), dict):
+        changes.append(f"flown by `{c.manifest['controller'].get('name')}`")
+    link = "[reproduction.html](../reproduction.html)" if (c.results_dir.parent / "reproduction.html").is_file() \
+        else "reproduction.html"
+    if changes:
+        return [Para(f"This campaign runs the paper reproduction's experiment `experiments/{ours.name}`, changed "
+                     f"here ({', '.join(changes)}): the reproduction ({link}, `make run-campaign`) runs it "
+                     "unchanged, so its numbers are not these.")]
+    return [Para(f"This campaign is part of the paper reproduction: {link} (`make run-campaign`).")]
 
 
 def _runs_section(c: _Campaign) -> list[Block]:
