@@ -41,6 +41,7 @@ from ..campaign.experiment import _apply
 from ..errors import StudyError
 from ..master.system import SystemSpec, parse_system
 from .monolithic import IGNORED, reference_for_spec, resolve_parameters, spec_parameters
+from .units import column_codes, value_name
 
 STEP = "master.step"
 ALGORITHM = "master.algorithm"
@@ -233,10 +234,12 @@ def plot_estimates(tables: dict[str, pd.DataFrame], path: Path | str, band: floa
         ax.set_ylabel("estimated (Richardson, h and h/2) [m]")
         ax.set_title(f"{'max' if what == 'max' else 'RMS'} position error: estimate against truth")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+    # one legend for both panels (the same series), below them, outside the data
+    handles, labels = max((a.get_legend_handles_labels() for a in axes), key=lambda hl: len(hl[1]))
+    fig.tight_layout(rect=(0, 0.04 + 0.035 * math.ceil(len(labels) / 2), 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -289,9 +292,11 @@ def observed_orders(errors: pd.DataFrame, group: list[str] | None = None) -> pd.
     return pd.DataFrame(rows)
 
 
-def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str) -> Path:
+def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str,
+                codes: dict[str, dict[int, str]] | None = None) -> Path:
     """Log-log figure of the RMS and max position differences against the step
-    (one line per group of `orders`), with a slope-1 guide; saved as PNG."""
+    (one line per group of `orders`), with a slope-1 guide; saved as PNG. `codes`: the
+    names of integer-coded columns (study/units.py column_codes), shown instead of the codes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -299,7 +304,7 @@ def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str) ->
 
     path = Path(path)
     group = _group_of(errors)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharex=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 7), sharex=True, layout="constrained")
     markers = "osD^vP*X"
     done = errors[errors["status"] == "completed"]
     for ax, metric, title in zip(axes, ("rms_pos_diff", "max_pos_diff"),
@@ -311,7 +316,7 @@ def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str) ->
             for k, v in zip(group, keys):
                 match = match[match[k] == v]
             p = match[f"order_{metric.removesuffix('_diff')}"].iloc[0] if len(match) else math.nan
-            label = ", ".join(str(k) for k in keys) + f"  (p = {p:.3f})"
+            label = ", ".join(value_name(c, k, codes or {}) for c, k in zip(group, keys)) + f"  (p = {p:.3f})"
             ax.loglog(part[STEP], part[metric], marker=markers[i % len(markers)], label=label,
                       linestyle="-" if "zoh" in keys else "--", alpha=0.85)
         if len(done):
@@ -322,11 +327,11 @@ def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str) ->
         ax.set_ylabel("difference to the monolithic reference [m]")
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        # below the panel, outside the curves: its own, as each curve's fitted order p is the panel's
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, frameon=False)
     fig.suptitle("Co-simulation against the monolithic reference: convergence in the step")
-    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -528,8 +533,10 @@ def _estimate_section(errors: pd.DataFrame, results_dir: Path) -> list[str]:
         return ["The study's runs have no error estimate (`master.error_estimate = \"richardson\"` gives one)."]
     ok = in_band(done)
     worst = max(float(np.max(np.abs(np.log(done[c])))) for c in ("ratio_max", "ratio_rms"))
-    png = plot_estimates({", ".join(str(k) for k in (keys if isinstance(keys, tuple) else (keys,))): part
-                          for keys, part in done.groupby(_group_of(errors), sort=True, dropna=False)},
+    group, codes = _group_of(errors), column_codes(results_dir)
+    png = plot_estimates({", ".join(value_name(c, k, codes) for c, k in
+                                    zip(group, keys if isinstance(keys, tuple) else (keys,))): part
+                          for keys, part in done.groupby(group, sort=True, dropna=False)},
                          results_dir / "accuracy_estimate.png")
     return [
         "## The error estimate against the measured error",
@@ -551,7 +558,7 @@ def write_accuracy(results_dir: Path | str, scenarios: bool = True) -> tuple[Pat
     manifest = _manifest(results_dir)
     errors = step_errors(results_dir)
     orders = observed_orders(errors)
-    png = plot_errors(errors, orders, results_dir / "accuracy.png")
+    png = plot_errors(errors, orders, results_dir / "accuracy.png", column_codes(results_dir))
     data = manifest.get("experiment_data", {})
     master, record = data.get("master", {}), data.get("record", {})
     failed = errors[errors["status"] != "completed"]

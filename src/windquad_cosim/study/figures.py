@@ -315,7 +315,10 @@ def wind_figure(df: pd.DataFrame, title: str) -> Figure:
         a.plot(df.time, df[f"wind.static_{axis}"], color="0.6", ls=":", lw=1, label="static part")
         a.plot(df.time, df[f"controller.w_hat_{axis}"], color="tab:orange", ls="--", label=f"w_hat_{axis}")
         a.set(xlabel="time [s]", ylabel="wind [m/s]", title=f"{axis} axis")
-        a.legend(fontsize=8)
+    fig.legend(handles=[Line2D([], [], color="0.3", lw=1, label="wind w"),
+                        Line2D([], [], color="0.6", ls=":", lw=1, label="its static part W_o"),
+                        Line2D([], [], color="tab:orange", ls="--", label="estimate w_hat")],
+               loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig
 
@@ -326,14 +329,14 @@ def heading_inputs_figure(df: pd.DataFrame, title: str, gamma: float) -> Figure:
     ax[0, 0].plot(df.time, df["plant.psi"], label="psi")
     ax[0, 0].plot(df.time, df["controller.psi_d"], ls="--", label="psi_d")
     ax[0, 0].set(xlabel="time [s]", ylabel="heading [rad]", title="heading")
-    ax[0, 0].legend(fontsize=8)
+    legend_outside(ax[0, 0])
     ax[0, 1].plot(df.time, df["plant.r"], label="r")
     if "controller.e_r" in df:
         ax[0, 1].plot(df.time, df["controller.e_r"], ls="--", label="r - psi_d'")
     for s in (1, -1):
         ax[0, 1].axhline(s * gamma, color="tab:red", ls=":", lw=1)
     ax[0, 1].set(xlabel="time [s]", ylabel="rate [rad/s]", title="heading rate, bound gamma = 1/eps dotted")
-    ax[0, 1].legend(fontsize=8)
+    legend_outside(ax[0, 1])
     ax[1, 0].plot(df.time, df["controller.v_q"])
     ax[1, 0].set(xlabel="time [s]", ylabel="v_q [m/s]", title="speed command")
     ax[1, 1].plot(df.time, df["controller.tau_psi"])
@@ -350,10 +353,14 @@ def plane_figure(series: dict[str, pd.DataFrame], title: str) -> Figure:
     for label, df in series.items():
         ax[0, 0].plot(df["plant.x"], df["plant.y"], label=label)
         ax[0, 1].plot(df.time, position_error(df), label=label)
-    ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="trajectory (y stretched)")
+    xs = [df[c] for df in series.values() for c in ("plant.x", "reference.x_d")]
+    ys = [df[c] for df in series.values() for c in ("plant.y", "reference.y_d")]
+    scale = plane_axes(ax[0, 0], _extent(*xs), _extent(*ys), "x [m]", "y [m]", fontsize=None)
+    ax[0, 0].set_title(f"trajectory ({scale})")
     ax[0, 1].set(xlabel="time [s]", ylabel="|zeta - zeta_d| [m]", title="tracking error")
-    for a in ax[0]:
-        a.legend(fontsize=8)
+    # one legend for both panels, below them: it covered the trajectory (fig. 12)
+    handles, labels = ax[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig
 
@@ -365,7 +372,8 @@ def chatter_figure(sg: pd.DataFrame, th: pd.DataFrame) -> Figure:
         w = window(df, 30, 35)
         a.plot(w.time, w["controller.tau_psi"], lw=0.8)
         a.set(xlabel="time [s]", ylabel="tau_psi [N.m]", title=label)
-    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s)")
+    ax[0, 1].sharey(ax[0, 0])  # the same y scale: the chattering compares by eye
+    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s, the same y scale)")
     return fig
 
 
@@ -385,7 +393,7 @@ def robustness_figure(rw: pd.DataFrame, speed: float) -> Figure:
             ax[i, j].set_yticks(range(len(grid.index)), [f"{k:g}" for k in grid.index])
             ax[i, j].axvline(0.4, color="w", ls="--", lw=1)
             ax[i, j].set(xlabel="static wind / V", ylabel="K_s [m/s]", title=f"{direction}: {label}")
-            fig.colorbar(im, ax=ax[i, j])
+            fig.colorbar(im, ax=ax[i, j], label=label.split(" after")[0] + label[label.rindex(" ["):])
     fig.suptitle("Robustness (Lambda = 0.5, sinusoid with a = (1, 1) m/s); dashed: 40 % of V")
     return fig
 
@@ -407,8 +415,8 @@ def gust_figure(rg: pd.DataFrame) -> Figure:
     ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
     ax[0, 1].set(ylabel="settling time [s]", title="back within 0.2 m after the gust")
     ax[0, 1].set_xlabel("gust amplitude [m/s]" + note, fontsize=9 if note else None)
-    for a in ax[0]:
-        a.legend(fontsize=8)
+    handles, labels = ax[0, 0].get_legend_handles_labels()  # the same K_s in both panels: one legend
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, frameon=False)
     fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
     return fig
 

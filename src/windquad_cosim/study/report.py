@@ -291,8 +291,7 @@ def _reproduction_note(c: _Campaign) -> list[Block]:
     changes = [f"`{k} = {v}`" for k, v in (c.manifest.get("overrides") or {}).items()]
     if isinstance(c.manifest.get("controller"), dict):
         changes.append(f"flown by `{c.manifest['controller'].get('name')}`")
-    link = "[reproduction.html](../reproduction.html)" if (c.results_dir.parent / "reproduction.html").is_file() \
-        else "reproduction.html"
+    link = "[reproduction.html](../reproduction.html)"  # beside the campaigns' folders (make run-campaign)
     if changes:
         return [Para(f"This campaign runs the paper reproduction's experiment `experiments/{ours.name}`, changed "
                      f"here ({', '.join(changes)}): the reproduction ({link}, `make run-campaign`) runs it "

@@ -486,11 +486,12 @@ def write_reproduction(results_dir: Path) -> tuple[Path, Path, list[Claim]]:
                                          f"{c.under_change[1]} at 2x)" for c in fragile) + "." if fragile else "")),
         Table(header, rows, [True] + [False] * (len(header) - 1),
               ["" if c.verdict == REPRODUCED and not c.fragile else "failed" for c in items]),
-        *_accuracy_blocks(Path(results_dir)),
+        # the figures right after the claims they support; how much is the co-simulation comes after
         Heading(2, "The paper's figures, drawn again"),
         Para("Each figure uses the run named in its caption; the per-campaign reports show every run: "
              + ", ".join(f"[{c}]({c}/report.html)" for c in CAMPAIGNS) + "."),
         *_figures(r),
+        *_accuracy_blocks(Path(results_dir)),
         *(vehicle.blocks if vehicle is not None else []),
         *_controller_blocks(Path(results_dir), vehicle is not None),
         Heading(2, "Campaigns"),

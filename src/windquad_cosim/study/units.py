@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -37,3 +38,41 @@ def column_units(results_dir: Path) -> dict[str, str]:
 def labelled(name: str, units: Mapping[str, str]) -> str:
     unit = units.get(name, NO_UNIT)
     return name if unit in ("", NO_UNIT) else f"{name} [{unit}]"
+
+
+# "0 = line (...); 1 = sinusoid (...)": how the FMUs' descriptions name an integer code's values
+_CODE = re.compile(r"^\s*(-?\d+)\s*=\s*([^(;:,]+)")
+MAX_NAME_WORDS = 3  # a longer phrase is a sentence: its first word names the code
+
+
+def code_names(description: str) -> dict[int, str]:
+    """{code: name} of a description that lists its values as 'N = name ...; M = name ...'."""
+    names = {}
+    for part in str(description or "").split(";"):
+        m = _CODE.match(part)
+        if m:
+            words = m.group(2).split()
+            names[int(m.group(1))] = " ".join(words if len(words) <= MAX_NAME_WORDS else words[:1])
+    return names if len(names) >= 2 else {}
+
+
+def column_codes(results_dir: Path) -> dict[str, dict[int, str]]:
+    """The integer-coded columns of results_dir/runs.parquet with their codes' names."""
+    path = ResultsFolder(results_dir).runs_path
+    try:
+        columns = describe_columns(pq.read_schema(path))
+    except (OSError, ValueError, pa.ArrowException):
+        return {}
+    return {c["column"]: names for c in columns if (names := code_names(c["description"]))}
+
+
+def value_name(column: str, value, codes: Mapping[str, Mapping[int, str]]) -> str:
+    """A value as a legend shows it: 'discretisation = mid-step' for a code, else the value."""
+    names = codes.get(column) or {}
+    try:
+        code = int(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if code in names and float(value) == code:
+        return f"{column.split('.', 1)[-1]} = {names[code]}"
+    return str(value)
