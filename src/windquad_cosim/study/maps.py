@@ -19,6 +19,7 @@ from .document import DPI, fmt
 
 MAX_FACETS = 4       # a third axis with more values than this is folded into the median
 MAX_ANNOTATED = 160  # cells with their value written in them, at most
+MAX_WIDTH = 11.0     # inches: wider panels side by side are stacked instead
 
 
 def map_axes(axes: list[Axis], runs: pd.DataFrame) -> tuple[Axis, Axis, Axis | None, list[Axis]]:
@@ -56,9 +57,11 @@ def map_figure(done: pd.DataFrame, x: Axis, y: Axis, facet: Axis | None, metric:
     values = frame["v"].to_numpy(dtype=float)
     finite = values[np.isfinite(values)]
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    width = min(5.6, 1.2 + 0.42 * len(xs))
-    fig = Figure(figsize=(width * len(panels) + 1.3, 1.6 + 0.38 * len(ys) + 0.9), dpi=DPI, layout="constrained")
-    axs = np.atleast_1d(fig.subplots(1, len(panels), sharey=True, squeeze=False)[0])
+    width, height = min(7.5, 1.6 + 0.5 * len(xs)), 1.0 + 0.42 * len(ys)
+    stacked = width * len(panels) > MAX_WIDTH  # panels one under the other: the page shows them full size
+    rows, cols = (len(panels), 1) if stacked else (1, len(panels))
+    fig = Figure(figsize=(width * cols + 1.4, height * rows + 1.3), dpi=DPI, layout="constrained")
+    axs = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
     image = None
     for ax, panel in zip(axs, panels):
         part = frame[frame["f"] == panel]
@@ -69,18 +72,21 @@ def map_figure(done: pd.DataFrame, x: Axis, y: Axis, facet: Axis | None, metric:
                           vmin=vmin, vmax=vmax if vmax > vmin else vmin + 1e-12)
         ax.set_facecolor("0.85")  # a cell without a value: grey, said in the title
         ax.set_xticks(range(len(xs)), [fmt(v) if not isinstance(v, str) else v for v in xs],
-                      rotation=90 if not x.single else 0, fontsize=7)
+                      rotation=90 if not x.single and len(xs) > 6 else 0, fontsize=7)
         ax.set_yticks(range(len(ys)), [fmt(v) if not isinstance(v, str) else v for v in ys], fontsize=7)
-        ax.set_xlabel(x.axis_label, fontsize=8)
+        ax.tick_params(labelbottom=True)
+        if ax is axs[-1] or not stacked:
+            ax.set_xlabel(x.axis_label, fontsize=8)
+        if ax is axs[0] or stacked:
+            ax.set_ylabel(y.axis_label, fontsize=8)
         if panel != "":
             ax.set_title(f"{facet.axis_label} = {fmt(panel) if not isinstance(panel, str) else panel}", fontsize=9)
         if data.size <= MAX_ANNOTATED:
             middle = (vmin + vmax) / 2
             for (i, j), v in np.ndenumerate(data):
                 if math.isfinite(v):
-                    ax.text(j, i, f"{v:.3g}", ha="center", va="center", fontsize=6,
+                    ax.text(j, i, f"{v:.3g}", ha="center", va="center", fontsize=7,
                             color="k" if v > middle else "w")
-    axs[0].set_ylabel(y.axis_label, fontsize=8)
     fig.colorbar(image, ax=list(axs), label=label, shrink=0.95, pad=0.02)
     notes = []
     if per_cell > 1:
