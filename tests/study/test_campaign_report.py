@@ -152,6 +152,10 @@ def test_integer_codes_are_named_from_the_field_metadata(grid):
     assert codes["controller.discretisation"] == {0: "sample and hold", 1: "mid-step"}
     assert value_name("controller.discretisation", 1, codes) == "discretisation = mid-step"
     assert value_name("master.algorithm", "jacobi", codes) == "jacobi"
+    runs = grid["runs"]  # a design axis of a code shows its names, in code order (maps, metric figures)
+    manifest = {"experiment_data": {"design": {"values": {"reference.shape": [0]}}}}
+    (axis,) = design_axes(manifest, runs, ["reference.shape"], column_units(grid["dir"]), codes)
+    assert set(axis.labels(runs)) == {"line"} and axis.order == ["line", "sinusoid", "circle", "figure-eight"]
 
 
 @pytest.mark.slow

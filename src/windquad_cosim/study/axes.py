@@ -23,6 +23,7 @@ class Axis:
     linked: list[str] = field(default_factory=list)    # the columns that follow them (design.links)
     order: list[str] = field(default_factory=list)     # the values' labels in design order (several columns)
     unit: str = ""                                     # from runs.parquet's field metadata; "" for none
+    codes: dict[int, str] = field(default_factory=dict)  # an integer code's names (study/units.py)
 
     @property
     def name(self) -> str:
@@ -42,7 +43,10 @@ class Axis:
     def labels(self, runs: pd.DataFrame) -> pd.Series:
         """The value of each run on this axis: the column's own for one column, else '(a, b)'."""
         if self.single:
-            return runs[self.columns[0]]
+            column = self.columns[0]
+            if self.codes:  # by name, never a bare 0/1
+                return runs[column].map(lambda v: self.codes.get(int(v), fmt(v)) if not pd.isna(v) else fmt(v))
+            return runs[column].map(fmu_name) if column.endswith(".fmu") else runs[column]
         return runs[self.columns].apply(lambda r: "(" + ", ".join(_text(r[c], c) for c in self.columns) + ")",
                                         axis=1)
 
@@ -51,11 +55,12 @@ def _text(value, column: str) -> str:
     return fmu_name(value) if column.endswith(".fmu") else fmt(value)
 
 
-def design_axes(manifest: dict, runs: pd.DataFrame, swept: list[str], units: dict[str, str] | None = None
-                ) -> list[Axis]:
+def design_axes(manifest: dict, runs: pd.DataFrame, swept: list[str], units: dict[str, str] | None = None,
+                codes: dict[str, dict[int, str]] | None = None) -> list[Axis]:
     """The axes of the design the manifest records (experiment_data.design: values, links);
     without it, the swept columns, those equal in every run taken as one axis. `units`: of
-    the columns (study/units.py), an axis' unit when its columns share one."""
+    the columns (study/units.py), an axis' unit when its columns share one; `codes`: the names
+    of integer codes (study/units.py column_codes), an axis' values by name."""
     design = (manifest.get("experiment_data") or {}).get("design") or {}
     values = design.get("values") if isinstance(design.get("values"), dict) else {}
     links = design.get("links") if isinstance(design.get("links"), dict) else {}
@@ -79,6 +84,9 @@ def design_axes(manifest: dict, runs: pd.DataFrame, swept: list[str], units: dic
         else:
             axes.append(Axis([column]))
     for axis in axes:
+        if axis.single and (codes or {}).get(axis.columns[0]):
+            axis.codes = dict(codes[axis.columns[0]])
+            axis.order = [axis.codes[k] for k in sorted(axis.codes)]
         own = {(units or {}).get(c, "-") for c in axis.columns}
         axis.unit = own.pop() if len(own) == 1 and own != {"-"} and own != {""} else ""
     return axes

@@ -9,6 +9,7 @@ runs (replicates, or axes beyond the third) and its value is written in it.
 from __future__ import annotations
 
 import math
+import textwrap
 
 import numpy as np
 import pandas as pd
@@ -94,5 +95,6 @@ def map_figure(done: pd.DataFrame, x: Axis, y: Axis, facet: Axis | None, metric:
                      + (f" (over {', '.join(a.name for a in rest)})" if rest else ""))
     if not np.isfinite(values).all() or len(frame) < len(xs) * len(ys) * len(panels):
         notes.append("grey: no value")
-    fig.suptitle(f"{label} over {x.name} and {y.name}" + (f"; {'; '.join(notes)}" if notes else ""), fontsize=10)
+    title = f"{label} over {x.name} and {y.name}" + (f"; {'; '.join(notes)}" if notes else "")
+    fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=10)  # ~11 characters an inch
     return fig

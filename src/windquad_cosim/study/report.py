@@ -35,7 +35,7 @@ from .selection import ranking_metric, representative
 from .sensitivity_report import sensitivity_section
 from .stamps import manifest_view
 from .tune_report import tune_section
-from .units import column_units, labelled
+from .units import column_codes, column_units, labelled
 
 MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "final_wind_estimate_error",
@@ -96,7 +96,7 @@ def _read_campaign(results_dir: Path) -> _Campaign:
         notes.append(f"metric column(s) not in runs.parquet: {', '.join(missing_metrics)}")
     units = column_units(results_dir)
     return _Campaign(results_dir, runs, manifest, swept, metrics, notes, units,
-                     design_axes(manifest, runs, swept, units))
+                     design_axes(manifest, runs, swept, units, column_codes(results_dir)))
 
 
 def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
@@ -418,8 +418,9 @@ def _metrics_section(c: _Campaign) -> list[Block]:
                            "axes, each FMU's points side by side."))
     for i, axis in enumerate(c.axes):
         blocks.append(Heading(3, axis.name))
-        column = axis.columns[0] if axis.single else axis.name
-        frame = done if axis.single else done.assign(**{column: axis.labels(done)})
+        plain = axis.single and not axis.codes  # else its values by label: '(a, b)', a code's name
+        column = axis.columns[0] if plain else axis.name
+        frame = done if plain else done.assign(**{column: axis.labels(done)})
         png = figure_png(metric_figure(frame, column, c.metrics, titles, group=group, order=axis.order or None,
                                        xlabel=axis.axis_label))
         blocks.append(Image(png, f"metrics_{i:02d}_{_safe(axis.name)}.png", f"metrics against {axis.name}"))
