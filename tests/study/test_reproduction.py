@@ -39,6 +39,10 @@ def test_the_step_size_study_joins_the_reproduction(results, tmp_path):
                      '[design.links]\n"controller.h_c" = "master.step"\n')
     run_campaign(load_experiment(small), CampaignOptions(out_dir=results, workers=2, progress=False))
     md, _, _ = write_reproduction(results)
+    headings = [li for li in md.read_text().splitlines() if li.startswith("## ")]
+    # the paper's figures right after the claims table, the accuracy material after them
+    assert headings[:3] == ["## Claims", "## The paper's figures, drawn again",
+                            "## How much of it is the co-simulation?"]
     section = md.read_text().split("## How much of it is the co-simulation?")[1].split("## ")[0]
     rows = {line.split("|")[1].strip(): line for line in section.splitlines()
             if line.startswith("| ") and "| gauss-seidel | zoh |" in line}
