@@ -20,6 +20,7 @@ from windquad_cosim.study.axes import design_axes
 from windquad_cosim.study.figures import chatter_figure, overlay_figure, plane_figure, run_figure
 from windquad_cosim.study.maps import map_axes, map_figure
 from windquad_cosim.study.report import write_report
+from windquad_cosim.study.selection import representative
 from windquad_cosim.study.units import column_codes, column_units, value_name
 
 EXPERIMENTS = project_root() / "experiments"
@@ -101,6 +102,18 @@ def test_linked_keys_are_one_axis_not_two_blocks(report):
     headings = re.findall(r"^### (.+)$", md.split("## Metrics against")[1].split("## Selected")[0], re.M)
     assert sorted(headings) == ["(wind.w0_x, wind.w0_y)", "controller.K_s_x (= controller.K_s_y)"]  # not K_s_y
     assert "`(wind.w0_x, wind.w0_y)`" in md.split("swept parameters: ")[1].splitlines()[0]
+
+
+def test_representative_runs_spread_over_the_ranking_however_many_there_are(grid):
+    runs = grid["runs"]
+    ranked = runs.sort_values("rms_pos_error_ss")["run_id"].tolist()
+    assert representative(runs, "rms_pos_error_ss", 3) == [(ranked[0], "best"), (ranked[2], "median"),
+                                                           (ranked[-1], "worst")]  # 6 runs: round(2.5) = 2
+    assert representative(runs, "rms_pos_error_ss", 1) == [(ranked[2], "median")]
+    assert representative(runs.head(1), "rms_pos_error_ss", 3) == [(runs.run_id[0], "the only one")]
+    assert representative(runs, "rms_pos_error_ss", 0) == []
+    assert [p for _, p in representative(runs, "rms_pos_error_ss", 5)] == [
+        "best", "25th percentile", "median", "75th percentile", "worst"]
 
 
 @pytest.mark.slow

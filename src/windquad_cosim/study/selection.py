@@ -60,6 +60,8 @@ def representative(runs: pd.DataFrame, metric: str, count: int) -> list[tuple[st
     if not ranked or count < 1:
         return []
     n = len(ranked)
+    if n == 1:
+        return [(ranked[0], "the only one")]
     if count == 1:
         return [(ranked[(n - 1) // 2], "median")]
     picked: dict[str, str] = {}

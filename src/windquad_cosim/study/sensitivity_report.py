@@ -36,7 +36,8 @@ def _figure(df: pd.DataFrame, metrics: list[str], method: str) -> Figure:
         ax.invert_yaxis()
         ax.set_title(metric, fontsize=10)
         ax.grid(axis="x", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="lower right")
+    handles, labels = axes[0].get_legend_handles_labels()  # the same two bars in every panel: one legend
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8, frameon=False)
     return fig
 
 

@@ -51,7 +51,8 @@ def _history(trials: list, summary: dict) -> Figure:
         ax.set_xlabel("trial")
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    handles, labels = max((a.get_legend_handles_labels() for a in axes), key=lambda hl: len(hl[1]))
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8, frameon=False)  # one, below
     return fig
 
 
@@ -94,7 +95,7 @@ def _pareto(trials: list, best: list[dict], summary: dict) -> Figure:
     ax.set_xlabel(a)
     ax.set_ylabel(b)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8, frameon=False)  # below, outside the points
     return fig
 
 

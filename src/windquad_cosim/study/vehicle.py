@@ -29,7 +29,7 @@ from matplotlib.figure import Figure
 from ..campaign.metrics import compute_metrics, sideslip
 from ..errors import StudyError
 from .document import Block, Heading, Image, Para, Table, figure_png
-from .figures import position_error
+from .figures import legend_outside, position_error
 from .selection import journal_settings, one_completed
 from .verdicts import THRESHOLD, Check, Claim
 
@@ -225,7 +225,7 @@ def overlay_figure(df: pd.DataFrame, title: str) -> Figure:
     """One run of both loops: the plane, the tracking errors and the difference, heading,
     tilt and side-slip."""
     k = as_kinematic(df)
-    fig = Figure(figsize=(13, 6.4), layout="constrained")
+    fig = Figure(figsize=(16, 6.4), layout="constrained")
     ax = fig.subplots(2, 3, squeeze=False)
     for a in ax.flat:
         a.grid(alpha=0.3)
@@ -256,7 +256,7 @@ def overlay_figure(df: pd.DataFrame, title: str) -> Figure:
     ax[1, 2].set(xlabel="time [s]", ylabel="[m/s]", title="airspeed")
     for a in ax.flat:
         if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=7)
+            legend_outside(a)
     fig.suptitle(title)
     return fig
 

@@ -141,7 +141,8 @@ def error_figure(table: pd.DataFrame) -> Figure:
         a.set_title(condition, fontsize=10)
         a.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("RMS position error after 5 s [m]")
-    axes[0].legend(fontsize=8, loc="upper left")
+    handles, labels = axes[0].get_legend_handles_labels()  # the same bars in every panel: one legend, below
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8, frameon=False)
     fig.suptitle(f"Every controller on the full vehicle and on its kinematic twin, V = {SPEED:g} m/s, same wind")
     return fig
 
