@@ -211,7 +211,7 @@ def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel:
 def _error_plane(ax, t, x, y, xd, yd) -> None:
     """The position error as a vector in the plane, (x - x_d, y - y_d), coloured by time: the
     deviation that equal axes on a long trajectory leave invisible, at its own scale."""
-    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale", fontsize=9)
+    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale", fontsize=9)  # if not drawn
     ax.set_xlabel("x - x_d [m]", fontsize=8)
     ax.set_ylabel("y - y_d [m]", fontsize=8)
     ax.tick_params(labelsize=8)
@@ -228,14 +228,18 @@ def _error_plane(ax, t, x, y, xd, yd) -> None:
     ax.axvline(0, color="0.5", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")
     ax.figure.colorbar(points, ax=ax, label="time [s]", fraction=0.05, pad=0.02)
-    # below the axes: the colour bar is to their right
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    # the markers named in the title, not in a legend over the data (the colour bar is to the right)
+    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale;\nred dot: start, black square: end",
+                 fontsize=9)
 
 
 def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
     """The time series of one run; a series not recorded is said so in its panel."""
-    fig = Figure(figsize=(13.5, 15), dpi=DPI, layout="constrained")
-    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1])
+    # margins by hand, wide enough for the legends right of each panel (a layout engine would double
+    # the time to draw the figure)
+    fig = Figure(figsize=(13.5, 15), dpi=DPI)
+    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.055, right=0.875, bottom=0.035,
+                          top=0.925, hspace=0.42, wspace=0.4)
     t = df["time"].to_numpy(dtype=float)
     x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
 

@@ -61,7 +61,14 @@ def map_figure(done: pd.DataFrame, x: Axis, y: Axis, facet: Axis | None, metric:
     width, height = min(7.5, 1.6 + 0.5 * len(xs)), 1.0 + 0.42 * len(ys)
     stacked = width * len(panels) > MAX_WIDTH  # panels one under the other: the page shows them full size
     rows, cols = (len(panels), 1) if stacked else (1, len(panels))
-    fig = Figure(figsize=(width * cols + 1.4, height * rows + 1.3), dpi=DPI, layout="constrained")
+    # margins in inches, set by hand: a layout engine would double the time to draw a report's maps
+    tick_room = 0.75 if not x.single and len(xs) > 6 else 0.25
+    left, right, top, bottom, gap = 1.7, 1.3, 0.75, 0.45 + tick_room, 0.45 + tick_room
+    fig_w = width * cols + left + right + (cols - 1) * 0.3
+    fig_h = height * rows + top + bottom + (rows - 1) * gap
+    fig = Figure(figsize=(fig_w, fig_h), dpi=DPI)
+    fig.subplots_adjust(left=left / fig_w, right=1 - right / fig_w, top=1 - top / fig_h, bottom=bottom / fig_h,
+                        hspace=gap / height, wspace=0.3 / width)
     axs = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
     image = None
     for ax, panel in zip(axs, panels):
@@ -88,7 +95,8 @@ def map_figure(done: pd.DataFrame, x: Axis, y: Axis, facet: Axis | None, metric:
                 if math.isfinite(v):
                     ax.text(j, i, f"{v:.3g}", ha="center", va="center", fontsize=7,
                             color="k" if v > middle else "w")
-    fig.colorbar(image, ax=list(axs), label=label, shrink=0.95, pad=0.02)
+    bar = fig.add_axes((1 - (right - 0.25) / fig_w, bottom / fig_h, 0.18 / fig_w, 1 - (top + bottom) / fig_h))
+    fig.colorbar(image, cax=bar, label=label)
     notes = []
     if per_cell > 1:
         notes.append(f"median of up to {per_cell} runs per cell"
