@@ -41,8 +41,6 @@ MAIN_METRICS = (
     "rms_pos_error", "max_pos_error_ss", "rms_wind_estimate_error", "final_wind_estimate_error",
     "rms_heading_error", "max_heading_rate", "saturation_fraction", "tau_total_variation_rate",
 )
-# from campaign/metrics.py's METRICS (docs/metrics.md); "-" marks a dimensionless fraction
-METRIC_UNITS = {m.name: "-" if m.unit == "1" else m.unit for m in METRICS}
 # the metrics of the comparison tables of a swept FMU
 COMPARISON_METRICS = ("rms_pos_error_ss", "max_pos_error_ss", "rms_wind_estimate_static_error", "rms_tau_psi",
                       "tau_total_variation_rate")
@@ -148,11 +146,6 @@ def _read_series(results_dir: Path, run_id: str) -> tuple[pd.DataFrame | None, s
 def _short(text: str, n: int = MAX_MESSAGE) -> str:
     text = " ".join(str(text).split())
     return text if len(text) <= n else text[: n - 1] + "\u2026"
-
-
-def _label(metric: str) -> str:
-    unit = METRIC_UNITS.get(metric)
-    return f"{metric} [{unit}]" if unit else metric
 
 
 def _value(row: pd.Series, key: str) -> str:
@@ -310,7 +303,8 @@ def _runs_section(c: _Campaign) -> list[Block]:
     # a run by its controller and condition: the name holds the swept values, so they are not repeated
     named = "controller.fmu" in swept
     shown = [] if named else swept
-    header = (["run"] if named else []) + ["run_id", "status"] + shown + metrics + (["message"] if has_message else [])
+    header = (["run"] if named else []) + ["run_id", "status"] + [labelled(k, c.units) for k in [*shown, *metrics]] \
+        + (["message"] if has_message else [])
     numeric = [False] * (3 if named else 2) + [not is_categorical(runs[k]) for k in shown] + [True] * len(metrics) \
         + ([False] if has_message else [])
     rows, classes = [], []
@@ -321,10 +315,7 @@ def _runs_section(c: _Campaign) -> list[Block]:
             cells.append(_short(row["message"]))
         rows.append(cells)
         classes.append("" if row["status"] == "completed" else "failed")
-    blocks.append(Table(header, rows, numeric, classes))
-    units = ", ".join(f"{m} [{METRIC_UNITS[m]}]" for m in metrics if METRIC_UNITS.get(m, "-") != "-")
-    if units:
-        blocks.append(Para(f"Units: {units}."))
+    blocks.append(Table(header, rows, numeric, classes))  # units in the header, from the field metadata
     return blocks + _missing_values(c) + _failed_runs(c)
 
 
@@ -391,8 +382,7 @@ def _comparison_sections(c: _Campaign) -> list[Block]:
         for metric in [m for m in COMPARISON_METRICS if m in done.columns]:
             pivot = table.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median",
                                       sort=False)
-            unit = METRIC_UNITS.get(metric)
-            blocks.append(Heading(3, f"{metric}" + (f" [{unit}]" if unit and unit != "-" else "")))
+            blocks.append(Heading(3, labelled(metric, c.units)))
             blocks.append(Table(["controller" if key == "controller.fmu" else key] + [str(c) for c in pivot.columns],
                                 [[str(i)] + [fmt(v) for v in r] for i, r in zip(pivot.index, pivot.to_numpy())],
                                 [False] + [True] * len(pivot.columns)))
