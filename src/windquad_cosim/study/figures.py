@@ -15,6 +15,7 @@ from pathlib import PurePath
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter
 
 from ..campaign.metrics import wrap
@@ -63,19 +64,49 @@ def _categories(s: pd.Series) -> list:
 COMPACT = FuncFormatter(lambda v, _pos: "0" if v == 0 else f"{v:.4g}")
 
 
+def legend_outside(ax, **kw) -> None:
+    """The axes' legend to its right, outside the data (the figure's layout makes room)."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False, **kw)
+
+
+# a trajectory whose extents differ more than this is drawn with axes not to scale (said on them)
+MAX_EQUAL_RATIO = 4.0
+
+
+def plane_axes(ax, x_extent: float, y_extent: float, xlabel: str, ylabel: str, fontsize: float | None = 8) -> str:
+    """Equal axes for a trajectory of comparable extents; for a long flat one (720 m x 20 m)
+    each axis at its own scale, said on the y axis, so the deviation shows. Returns the title note."""
+    ax.set_xlabel(xlabel, fontsize=fontsize)
+    wide = max(x_extent, y_extent) > MAX_EQUAL_RATIO * max(min(x_extent, y_extent), 1e-9)
+    if wide:
+        ax.set_ylabel(f"{ylabel}, not to scale with x", fontsize=fontsize)
+        return "axes not to scale"
+    ax.set_ylabel(ylabel, fontsize=fontsize)
+    ax.set_aspect("equal", adjustable="datalim")
+    return "equal axes"
+
+
+def _extent(*arrays) -> float:
+    values = np.concatenate([np.asarray(a, dtype=float) for a in arrays if a is not None] or [np.zeros(1)])
+    values = values[np.isfinite(values)]
+    return float(values.max() - values.min()) if values.size else 0.0
+
+
 def _no_data(ax, text: str = "no data") -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.5")
 
 
 def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: dict[str, str],
-                  group: str | None = None) -> Figure:
+                  group: str | None = None, order: list | None = None, xlabel: str | None = None) -> Figure:
     """One panel per metric against param (completed runs); titles: the panel title of each metric.
 
     group: a column (a swept FMU: the controller) drawn as one series per value, each in its
-    colour, side by side on a categorical axis. A panel says how many runs have no value."""
+    colour, side by side on a categorical axis. A panel says how many runs have no value.
+    order: param's values as categories in this order (a design key of several columns, its
+    values as '(a, b)' labels); xlabel: the x axis' label (default: param)."""
     ncols = min(4, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    long_ticks = param.endswith(".fmu")  # FMU names: rotated tick labels need room below
+    long_ticks = param.endswith(".fmu") or bool(order)  # rotated tick labels need room below
     legend_room = 0.4 if group and group != param else 0.0
     height = (2.7 + (0.6 if long_ticks else 0)) * nrows + 0.6 + legend_room
     fig = Figure(figsize=(3.3 * ncols, height), dpi=DPI)
@@ -85,9 +116,9 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
     s = done[param]
     keep = ~s.map(is_missing)
     s = s[keep]
-    categorical = is_categorical(s) or param.endswith(".fmu")
+    categorical = is_categorical(s) or param.endswith(".fmu") or bool(order)
     if categorical:
-        cats = _categories(s)
+        cats = [v for v in order if v in set(s)] if order else _categories(s)
         pos = {c: i for i, c in enumerate(cats)}
         x = s.map(pos).to_numpy(dtype=float)
     else:
@@ -132,12 +163,12 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
                     bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
         if categorical:
             ax.set_xticks(range(len(cats)), [fmu_name(c) if param.endswith(".fmu") else fmt(c) for c in cats],
-                          rotation=30 if param.endswith(".fmu") else 0, ha="right" if param.endswith(".fmu")
-                          else "center")
+                          rotation=(90 if order and len(cats) > 6 else 30) if long_ticks else 0,
+                          ha="right" if long_ticks and not (order and len(cats) > 6) else "center")
             ax.set_xlim(-0.5, len(cats) - 0.5)
         elif log_x:
             ax.set_xscale("log")
-        ax.set_xlabel(param, fontsize=8)
+        ax.set_xlabel(xlabel or param, fontsize=8)
     for ax in axes[len(metrics):]:
         ax.set_visible(False)
     if group:
@@ -150,7 +181,7 @@ def metric_figure(done: pd.DataFrame, param: str, metrics: list[str], titles: di
                    bbox_to_anchor=(0.5, 1 - 0.42 / height), frameon=False)
     note = ("; a short bar: median per value" if group else ", orange: median per value") if repeated else ""
     note += f"; one colour per {group}" if group else ""
-    fig.suptitle(f"Metrics against {param} ({len(s)} completed runs{note})", fontsize=11)
+    fig.suptitle(f"Metrics against {xlabel or param} ({len(s)} completed runs{note})", fontsize=11)
     return fig
 
 
@@ -174,13 +205,13 @@ def _plot_lines(ax, t, lines: list[tuple[np.ndarray | None, str, dict]], ylabel:
         ax.set_title(f"{title} ({', '.join(absent)}: not recorded)", fontsize=9)
     for v, label, kw in drawn:
         ax.plot(t, v, label=label, lw=1.1, **kw)
-    ax.legend(fontsize=7, loc="best")
+    legend_outside(ax)
 
 
 def _error_plane(ax, t, x, y, xd, yd) -> None:
     """The position error as a vector in the plane, (x - x_d, y - y_d), coloured by time: the
     deviation that equal axes on a long trajectory leave invisible, at its own scale."""
-    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale", fontsize=9)
+    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale", fontsize=9)  # if not drawn
     ax.set_xlabel("x - x_d [m]", fontsize=8)
     ax.set_ylabel("y - y_d [m]", fontsize=8)
     ax.tick_params(labelsize=8)
@@ -197,21 +228,22 @@ def _error_plane(ax, t, x, y, xd, yd) -> None:
     ax.axvline(0, color="0.5", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")
     ax.figure.colorbar(points, ax=ax, label="time [s]", fraction=0.05, pad=0.02)
-    ax.legend(fontsize=7, loc="best")
+    # the markers named in the title, not in a legend over the data (the colour bar is to the right)
+    ax.set_title("position error in the plane (x - x_d, y - y_d), its own scale;\nred dot: start, black square: end",
+                 fontsize=9)
 
 
 def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note: str) -> Figure:
     """The time series of one run; a series not recorded is said so in its panel."""
-    fig = Figure(figsize=(11, 15), dpi=DPI)
-    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.07, right=0.985, bottom=0.035,
-                          top=0.925, hspace=0.42, wspace=0.2)
+    # margins by hand, wide enough for the legends right of each panel (a layout engine would double
+    # the time to draw the figure)
+    fig = Figure(figsize=(13.5, 15), dpi=DPI)
+    gs = fig.add_gridspec(5, 2, height_ratios=[1.4, 1, 1, 1, 1], left=0.055, right=0.875, bottom=0.035,
+                          top=0.925, hspace=0.42, wspace=0.4)
     t = df["time"].to_numpy(dtype=float)
     x, y, xd, yd = (_series(df, n) for n in ("plant.x", "plant.y", "reference.x_d", "reference.y_d"))
 
     ax = fig.add_subplot(gs[0, 0])
-    ax.set_title("trajectory in the plane (equal axes)", fontsize=9)
-    ax.set_xlabel("x (east) [m]", fontsize=8)
-    ax.set_ylabel("y (north) [m]", fontsize=8)
     ax.tick_params(labelsize=8)
     ax.grid(True, alpha=0.3)
     if xd is not None and yd is not None:
@@ -219,9 +251,10 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
     if x is not None and y is not None:
         ax.plot(x, y, color="C0", lw=1.2, label="quadrotor (x, y)")
         ax.plot(x[:1], y[:1], "o", color="C0", ms=4, label="start")
+    scale = plane_axes(ax, _extent(x, xd), _extent(y, yd), "x (east) [m]", "y (north) [m]")
+    ax.set_title(f"trajectory in the plane ({scale})", fontsize=9)
     if ax.lines:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7, loc="best")
+        legend_outside(ax)
     else:
         _no_data(ax, "not recorded")
     _error_plane(fig.add_subplot(gs[0, 1]), t, x, y, xd, yd)
@@ -262,7 +295,7 @@ def run_figure(df: pd.DataFrame, title: str, tau_max: float | None, tau_max_note
         for sign in (1, -1):
             ax.axhline(sign * tau_max, color="C3", lw=0.8, ls=":",
                        label=f"\u00b1tau_max = {tau_max:g}{tau_max_note}" if sign > 0 else None)
-        ax.legend(fontsize=7, loc="best")
+        legend_outside(ax)
 
     fig.suptitle(title, fontsize=11)
     return fig
@@ -286,7 +319,10 @@ def wind_figure(df: pd.DataFrame, title: str) -> Figure:
         a.plot(df.time, df[f"wind.static_{axis}"], color="0.6", ls=":", lw=1, label="static part")
         a.plot(df.time, df[f"controller.w_hat_{axis}"], color="tab:orange", ls="--", label=f"w_hat_{axis}")
         a.set(xlabel="time [s]", ylabel="wind [m/s]", title=f"{axis} axis")
-        a.legend(fontsize=8)
+    fig.legend(handles=[Line2D([], [], color="0.3", lw=1, label="wind w"),
+                        Line2D([], [], color="0.6", ls=":", lw=1, label="its static part W_o"),
+                        Line2D([], [], color="tab:orange", ls="--", label="estimate w_hat")],
+               loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig
 
@@ -297,14 +333,14 @@ def heading_inputs_figure(df: pd.DataFrame, title: str, gamma: float) -> Figure:
     ax[0, 0].plot(df.time, df["plant.psi"], label="psi")
     ax[0, 0].plot(df.time, df["controller.psi_d"], ls="--", label="psi_d")
     ax[0, 0].set(xlabel="time [s]", ylabel="heading [rad]", title="heading")
-    ax[0, 0].legend(fontsize=8)
+    legend_outside(ax[0, 0])
     ax[0, 1].plot(df.time, df["plant.r"], label="r")
     if "controller.e_r" in df:
         ax[0, 1].plot(df.time, df["controller.e_r"], ls="--", label="r - psi_d'")
     for s in (1, -1):
         ax[0, 1].axhline(s * gamma, color="tab:red", ls=":", lw=1)
     ax[0, 1].set(xlabel="time [s]", ylabel="rate [rad/s]", title="heading rate, bound gamma = 1/eps dotted")
-    ax[0, 1].legend(fontsize=8)
+    legend_outside(ax[0, 1])
     ax[1, 0].plot(df.time, df["controller.v_q"])
     ax[1, 0].set(xlabel="time [s]", ylabel="v_q [m/s]", title="speed command")
     ax[1, 1].plot(df.time, df["controller.tau_psi"])
@@ -321,10 +357,14 @@ def plane_figure(series: dict[str, pd.DataFrame], title: str) -> Figure:
     for label, df in series.items():
         ax[0, 0].plot(df["plant.x"], df["plant.y"], label=label)
         ax[0, 1].plot(df.time, position_error(df), label=label)
-    ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="trajectory (y stretched)")
+    xs = [df[c] for df in series.values() for c in ("plant.x", "reference.x_d")]
+    ys = [df[c] for df in series.values() for c in ("plant.y", "reference.y_d")]
+    scale = plane_axes(ax[0, 0], _extent(*xs), _extent(*ys), "x [m]", "y [m]", fontsize=None)
+    ax[0, 0].set_title(f"trajectory ({scale})")
     ax[0, 1].set(xlabel="time [s]", ylabel="|zeta - zeta_d| [m]", title="tracking error")
-    for a in ax[0]:
-        a.legend(fontsize=8)
+    # one legend for both panels, below them: it covered the trajectory (fig. 12)
+    handles, labels = ax[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig
 
@@ -336,7 +376,8 @@ def chatter_figure(sg: pd.DataFrame, th: pd.DataFrame) -> Figure:
         w = window(df, 30, 35)
         a.plot(w.time, w["controller.tau_psi"], lw=0.8)
         a.set(xlabel="time [s]", ylabel="tau_psi [N.m]", title=label)
-    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s)")
+    ax[0, 1].sharey(ax[0, 0])  # the same y scale: the chattering compares by eye
+    fig.suptitle("Remark 1: yaw torque with sign against tanh in the sliding term (30-35 s, the same y scale)")
     return fig
 
 
@@ -356,7 +397,7 @@ def robustness_figure(rw: pd.DataFrame, speed: float) -> Figure:
             ax[i, j].set_yticks(range(len(grid.index)), [f"{k:g}" for k in grid.index])
             ax[i, j].axvline(0.4, color="w", ls="--", lw=1)
             ax[i, j].set(xlabel="static wind / V", ylabel="K_s [m/s]", title=f"{direction}: {label}")
-            fig.colorbar(im, ax=ax[i, j])
+            fig.colorbar(im, ax=ax[i, j], label=label.split(" after")[0] + label[label.rindex(" ["):])
     fig.suptitle("Robustness (Lambda = 0.5, sinusoid with a = (1, 1) m/s); dashed: 40 % of V")
     return fig
 
@@ -378,8 +419,8 @@ def gust_figure(rg: pd.DataFrame) -> Figure:
     ax[0, 0].set(xlabel="gust amplitude [m/s]", ylabel="max error after 5 s [m]", title="peak tracking error")
     ax[0, 1].set(ylabel="settling time [s]", title="back within 0.2 m after the gust")
     ax[0, 1].set_xlabel("gust amplitude [m/s]" + note, fontsize=9 if note else None)
-    for a in ax[0]:
-        a.legend(fontsize=8)
+    handles, labels = ax[0, 0].get_legend_handles_labels()  # the same K_s in both panels: one legend
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, frameon=False)
     fig.suptitle("1-cosine crosswind gust of 2 s at t = 30 s")
     return fig
 
@@ -409,9 +450,10 @@ def overlay_figure(series: dict[str, pd.DataFrame], title: str, variables: list[
         for i, (label, df) in enumerate(series.items()):
             if {"plant.x", "plant.y"} <= set(df.columns):
                 ax.plot(df["plant.x"], df["plant.y"], color=f"C{i % 10}", lw=1.1, label=label)
-        ax.set(xlabel="x [m]", ylabel="y [m]", title="trajectory (equal axes)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7)
+        xs = [df[c] for df in series.values() for c in ("plant.x", "reference.x_d") if c in df.columns]
+        ys = [df[c] for df in series.values() for c in ("plant.y", "reference.y_d") if c in df.columns]
+        scale = plane_axes(ax, _extent(*xs), _extent(*ys), "x [m]", "y [m]", fontsize=None)
+        ax.set_title(f"trajectory ({scale})")
         ax.grid(alpha=0.3)
         ax = fig.add_subplot(gs[0, 1])
         for i, (label, df) in enumerate(series.items()):
@@ -445,7 +487,12 @@ def overlay_figure(series: dict[str, pd.DataFrame], title: str, variables: list[
             _no_data(ax, "not recorded")
         elif name.startswith("controller.w_hat_"):
             ax.set_title(f"{label} (dotted: the wind)")
-        if drawn and len(series) > 1:
-            ax.legend(fontsize=7)
+    # one legend for the figure, below it: every panel draws the runs in the same colours
+    handles = [Line2D([], [], color=f"C{i % 10}", lw=1.5, label=run) for i, run in enumerate(series)]
+    if plane:
+        handles.insert(0, Line2D([], [], color="0.35", ls="--", lw=1, label="reference"))
+    longest = max(len(h.get_label()) for h in handles)
+    fig.legend(handles=handles, loc="outside lower center", ncol=max(1, min(3, len(handles), 120 // (longest + 8))),
+               fontsize=8, frameon=False)
     fig.suptitle(title)
     return fig
