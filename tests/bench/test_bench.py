@@ -48,6 +48,7 @@ def test_the_section_is_replaced_in_place(tmp_path):
     assert result.count(report.BEGIN) == 1
 
 
+@pytest.mark.slow
 def test_campaign_bench_reuses_instances(built_fmus):
     from windquad_cosim.bench import campaign as bench_campaign
 
@@ -62,6 +63,7 @@ def test_campaign_bench_reuses_instances(built_fmus):
     assert "| 1 |" in bench_campaign.section([row], "test")
 
 
+@pytest.mark.slow
 def test_the_scale_benchmark_writes_its_experiment_under_build_never_where_it_is_started(tmp_path):
     import subprocess
     import sys

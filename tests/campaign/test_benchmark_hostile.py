@@ -17,6 +17,7 @@ from windquad_cosim.paths import built_fmu, project_root
 BENCHMARK = project_root() / "experiments" / "controller_benchmark.toml"
 
 
+@pytest.mark.slow
 def test_a_controller_given_twice_is_refused_before_any_run_naming_both(tmp_path):
     out = windquad("benchmark", BENCHMARK, "--short", "--out-dir", tmp_path, "--controller", "@fmus/controller_py",
                    "--scenario", "line_static")

@@ -31,6 +31,7 @@ def _tasks(tmp_path: Path, stop_times: list[float]):
     return [task_of(r, exp, tmp_path) for r in exp.runs]
 
 
+@pytest.mark.slow
 def test_the_local_executor_gives_one_record_per_task_and_leaves_no_worker_behind(tmp_path, built_fmus):
     tasks = _tasks(tmp_path, [1.0, 1.5, 2.0])
     before = len(thread_supervisors._all)
@@ -43,6 +44,7 @@ def test_the_local_executor_gives_one_record_per_task_and_leaves_no_worker_behin
     assert len(thread_supervisors._all) == before and not mp.active_children()
 
 
+@pytest.mark.slow
 def test_closing_the_results_stops_the_runs_in_flight(tmp_path, built_fmus):
     tasks = _tasks(tmp_path, [0.5, 8000.0])  # the second would take minutes
     results = LocalExecutor(workers=2).results(tasks)
@@ -55,6 +57,7 @@ def test_closing_the_results_stops_the_runs_in_flight(tmp_path, built_fmus):
     assert not Path(tasks[1].timeseries).exists()
 
 
+@pytest.mark.slow
 def test_the_options_choose_the_executor_and_an_unreachable_scheduler_fails_at_once():
     local = open_executor(CampaignOptions(workers=3, run_timeout=7.0, run_memory=1 << 30))
     assert isinstance(local, LocalExecutor)

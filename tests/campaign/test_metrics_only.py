@@ -75,6 +75,7 @@ def test_a_metrics_only_campaign_writes_no_series_and_a_few_journal_files_and_re
     assert torn.ran == 1 and torn.counts == {"completed": runs}
 
 
+@pytest.mark.slow
 def test_changed_metrics_of_a_metrics_only_campaign_run_the_runs_again(tmp_path, ishigami_fmu):
     options = CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False)
     run_campaign(load_experiment(experiment(tmp_path, ishigami_fmu, 6)), options)

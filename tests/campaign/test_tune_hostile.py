@@ -51,6 +51,7 @@ def test_a_foreign_sqlite_tune_db_is_refused_and_left_as_it_was(tmp_path):
     assert path.read_bytes() == before
 
 
+@pytest.mark.slow
 def test_a_tune_db_with_optunas_table_names_but_not_its_columns_is_refused_naming_it(tmp_path):
     with sqlite3.connect(tmp_path / "tune.db") as db:
         db.execute("create table studies(x)")

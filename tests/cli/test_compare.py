@@ -83,6 +83,7 @@ def test_a_point_with_several_runs_on_one_side_is_said_and_not_paired(sides):
     assert "controller.fmu: " in out and out.count("controller.fmu: ") == 1
 
 
+@pytest.mark.slow
 def test_joining_on_the_column_that_tells_the_runs_apart_pairs_them(sides):
     out = invoke("compare", sides["A"], sides["B"], "--on", "wind.w0_x").output
     assert ("not paired: 2 points with several runs in A (4 runs), told apart by controller.sliding; "

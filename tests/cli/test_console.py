@@ -45,6 +45,7 @@ def test_run_campaign_prints_a_line_per_campaign_and_the_table_only_with_v(tmp_p
     assert out.strip() == "second: 3 done already; " + out.strip().split("; ", 1)[1]
 
 
+@pytest.mark.slow
 def test_a_dry_run_lists_each_runs_state_and_changes_nothing(tmp_path, built_fmus):
     a = experiment(tmp_path, "first", [0.0, 1.0])
     assert windquad("run-campaign", a, "-o", tmp_path / "res", "-j", 1, "--no-report")[0] == 0

@@ -128,6 +128,7 @@ def test_a_resume_re_derives_a_damaged_folder_whole(campaign, tmp_path, damage):
 
 # ----------------------------------------------------------------------------- unwritable outputs
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["export", "plot", "compare", "export-ssp", "simulate", "rerun"])
 def test_an_output_in_proc_is_an_error_line_not_a_traceback(campaign, ids, tmp_path, command):
     d = dmg.copy_of(campaign, tmp_path)
@@ -194,6 +195,7 @@ def apply_damage(d: Path, steps) -> None:
             path.write_bytes(_damage_bytes(path.read_bytes(), where, how))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(steps=damage_steps)
 def test_an_export_of_a_damaged_folder_is_refused_or_holds_exactly_each_runs_own_series(campaign, tmp_path_factory,

@@ -127,6 +127,7 @@ def test_check_interface_of_an_ssp_lists_role_mismatches(tmp_path):
     assert "'v_q' is an input; the controller contract needs an output" in result.output
 
 
+@pytest.mark.slow
 def test_export_is_byte_reproducible(line, tmp_path):
     """The same system gives the same archive, whenever it is written: no entry carries a clock
     time or a file's time (each entry's time is the fixed 1980-01-01)."""

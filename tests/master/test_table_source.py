@@ -45,6 +45,7 @@ def _play(fmu, stop=2.0, step=0.25, **parameters):
 ROWS = [(0.0, 1.0, 0.0), (1.0, 2.0, -1.0), (2.0, 2.0, 0.5)]
 
 
+@pytest.mark.slow
 def test_a_csv_table_is_held_or_interpolated_with_the_units_of_its_header(tmp_path):
     fmu = build_table_fmu(_csv(tmp_path / "w.csv", ROWS), tmp_path / "w.fmu")
     md = fmpy.read_model_description(str(fmu), validate=True)

@@ -20,6 +20,7 @@ EXPERIMENTS = project_root() / "experiments"
 SHIPPED = EXPERIMENTS / "controller_benchmark.toml"
 
 
+@pytest.mark.slow
 def test_the_95_percent_interval_is_students_t_over_the_seeds():
     mean, half, n = interval([1.0, 2.0, 3.0, math.nan])
     assert (mean, n) == (2.0, 3)
