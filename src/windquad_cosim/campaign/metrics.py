@@ -359,17 +359,22 @@ def sideslip(va_x: np.ndarray, va_y: np.ndarray, psi: np.ndarray) -> np.ndarray:
     return np.arctan2(-va_x * s + va_y * c, va_x * c + va_y * s)
 
 
+_ESTIMATED_PAIRS = (("pos", "plant.x", "plant.y"), ("w_hat", "controller.w_hat_x", "controller.w_hat_y"))
+_ESTIMATED_PSI = "plant.psi"
+# the recorded columns whose pointwise error estimate estimate_metrics reads
+ESTIMATE_NEEDS = (*(c for _, a, b in _ESTIMATED_PAIRS for c in (a, b)), _ESTIMATED_PSI)
+
+
 def estimate_metrics(errors) -> dict[str, float]:
     """The cosim_err_* summary of a pointwise estimate ({column: E(t)}, master/execution/richardson.py)."""
     out = {name: math.nan for name in ESTIMATE_NAMES}
     get = errors.get
-    pairs = (("pos", "plant.x", "plant.y"), ("w_hat", "controller.w_hat_x", "controller.w_hat_y"))
-    for what, a, b in pairs:
+    for what, a, b in _ESTIMATED_PAIRS:
         ea, eb = get(a), get(b)
         if ea is not None and eb is not None and len(ea):
             e = np.hypot(ea, eb)
             out[f"cosim_err_{what}_max"], out[f"cosim_err_{what}_rms"] = float(e.max()), _rms(e)
-    e = get("plant.psi")
+    e = get(_ESTIMATED_PSI)
     if e is not None and len(e):
         out["cosim_err_psi_max"], out["cosim_err_psi_rms"] = float(np.abs(e).max()), _rms(e)
     return out

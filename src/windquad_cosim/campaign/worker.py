@@ -37,6 +37,7 @@ from ..master.fmi import InstancePool, unpack
 from ..master.system import CheckReport, check_report, parse_system
 from ..scratch import make_scratch
 from .extra_metrics import extra_metrics
+from .metric_record import metrics_spec
 from .metrics import MetricSettings, compute_metrics, estimate_metrics, metric_notes
 from .records import RunRecord, StartFailure
 from .results_io import SERIES_OPTIONS, file_sha256, series_footer, write_parquet_atomic
@@ -142,7 +143,10 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
     out: dict[str, Any] = {"run_id": task.run_id, "status": ExitReason.COMPLETED.value, "message": ""}
     try:
         spec = parse_system(task.data, task.source)
-        outcome = run(spec, pool=pool, report=checked_report(spec, task))
+        report = checked_report(spec, task)  # of the whole system, as the campaign checked it
+        if not task.series:  # metrics-only: in memory only the columns its metrics read
+            spec = metrics_spec(spec, task.metrics)
+        outcome = run(spec, pool=pool, report=report)
     except SystemDescriptionError as exc:
         out.update(status=ExitReason.INVALID.value, message=str(exc), wall_time_s=time.perf_counter() - t0)
         return out
@@ -177,6 +181,7 @@ def execute_run(task: RunTask, pool: InstancePool | None = None) -> dict:
             out["series_sha256"] = file_sha256(task.timeseries)  # what a command that serves it checks
         out["write_s"] = time.perf_counter() - t2
         out["series"] = task.series  # True: the journal entry promises a readable series file
+        out["recorded_columns"] = table.num_columns  # time and step included (metrics-only: metric_record.py)
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
