@@ -49,7 +49,7 @@ from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .extra_metrics import extra_names, parse_extras
 from .folder import LOCK_NAME, move, remove
-from .journal_lines import LineJournal, read_lines
+from .journal_lines import Damaged, LineJournal, read_lines, said_damaged
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .records import RunRecord, StartFailure
 from .results_folder import METRIC_SEAL, ResultsFolder, metric_seal
@@ -172,8 +172,10 @@ def _provenance(exp: Experiment) -> dict[str, Any]:
 
 def read_journal(directory: Path) -> dict[str, dict]:
     """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files."""
-    entries = {e["run_id"]: e for e in read_lines(directory / "runs")}
+    damaged: list[Damaged] = []
+    entries = {e["run_id"]: e for e in read_lines(directory / "runs", damaged)}
     entries.update(ResultsFolder(directory).journal())
+    said_damaged(directory, damaged, entries)
     return entries
 
 
