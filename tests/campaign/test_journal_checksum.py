@@ -35,7 +35,7 @@ def test_a_journal_line_changed_on_disk_fails_its_checksum_and_its_run_runs_agai
     assert all(json.loads(line)[CHECKSUM] for line in lines)
     # one digit of one run's metric changed: still a JSON object with a run id and a status
     victim = json.loads(lines[2])["run_id"]
-    changed = re.sub(r'("final\(f\.y\)":-?\d+\.\d)(\d)', lambda m: m[1] + str((int(m[2]) + 1) % 10), lines[2], 1)
+    changed = re.sub(r'("final\(f\.y\)":-?\d+\.\d)(\d)', lambda m: m[1] + str((int(m[2]) + 1) % 10), lines[2], count=1)
     assert changed != lines[2] and json.loads(changed)["run_id"] == victim
     lines[2] = changed
     path.write_text("".join(lines))
