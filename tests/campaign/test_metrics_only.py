@@ -120,3 +120,14 @@ def test_a_resume_with_nothing_to_do_leaves_an_up_to_date_runs_table_alone_and_a
     # another [metrics] list (the runs run again) or a --set (other runs) writes it
     run_campaign(load_experiment(experiment(tmp_path, ishigami_fmu, 4, '"final(f.y)", "min(f.y)"')), options)
     assert table.stat().st_mtime_ns > written and "min(f.y)" in pq.read_schema(table).names
+
+
+def test_fresh_sets_a_metrics_only_journal_aside_and_runs_every_run_again(tmp_path, ishigami_fmu, capsys):
+    options = CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False)
+    first = run_campaign(load_experiment(experiment(tmp_path, ishigami_fmu, 4)), options)
+    capsys.readouterr()
+    options.fresh = True
+    again = run_campaign(load_experiment(experiment(tmp_path, ishigami_fmu, 4)), options)
+    assert again.ran == 4 and "--fresh: 4 earlier runs moved to" in capsys.readouterr().err
+    assert len(list((first.directory / "stale").rglob("journal-*.jsonl"))) == 1  # kept aside, not deleted
+    assert len(list((first.directory / "runs").glob("journal-*.jsonl"))) == 1  # the new run's

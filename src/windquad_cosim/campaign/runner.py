@@ -49,7 +49,9 @@ from ..scratch import remove_orphans
 from .experiment import Experiment, Run
 from .extra_metrics import extra_names, parse_extras
 from .folder import LOCK_NAME, move, remove
+from .journal_lines import PATTERN as LINES_PATTERN
 from .journal_lines import Damaged, LineJournal, read_lines, said_damaged
+from .kept_entries import KeptFields
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .records import RunRecord, StartFailure
 from .results_folder import METRIC_SEAL, ResultsFolder, metric_seal
@@ -184,6 +186,11 @@ def run_values(run: Run) -> dict[str, Any]:
     FMU gets it (the start value where nothing sets it), then the master
     settings, the recording interval and the step multiples."""
     return run.effective_values()
+
+
+def kept_keys(exp: Experiment) -> tuple[str, ...]:
+    """What _row reads of a journal entry: what a campaign keeps in memory of each finished run."""
+    return (*BOOKKEEPING, "overrides", *METRIC_NAMES, *ESTIMATE_NAMES, *extra_names(exp.metric_settings.extra))
 
 
 def _row(run: Run, entry: dict, exp: Experiment) -> dict:
@@ -453,9 +460,10 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
                                 "it is not a campaign's results folder, and --fresh deletes nothing there; "
                                 "choose another --out-dir or campaign name")
         finished = [*(directory / "runs").glob("*.json"), *(directory / "timeseries").glob("*.parquet")]
-        if finished:
-            aside = _set_aside(directory, finished)
-            runs = len({p.stem for p in finished})
+        lines = sorted((directory / "runs").glob(LINES_PATTERN))  # a metrics-only campaign's journal
+        if finished or lines:
+            runs = len({p.stem for p in finished} | {e["run_id"] for e in read_lines(directory / "runs")})
+            aside = _set_aside(directory, finished + lines)
             print(f"{exp.name}: --fresh: {runs} earlier runs moved to {aside} (nothing deleted)", file=sys.stderr)
         for name in FRESH_DELETES:
             remove(directory / name, directory)
@@ -784,6 +792,8 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
     except BaseException:
         _close_dask(dask_client)
         raise
+    kept = KeptFields(kept_keys(exp))  # in memory only what runs.parquet reads (kept_entries.py)
+    journal = {run_id: kept.keep(entry) for run_id, entry in journal.items()}
     folder = ResultsFolder(directory)
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     invocation = new_invocation(exp, options, started)
@@ -820,7 +830,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, dask
                 if result.get("series"):  # a hand-edited metric is found by the next resume (_refresh_metrics)
                     result[METRIC_SEAL] = metric_seal(result)
                 folder.write_entry(result)
-            journal[result["run_id"]] = result
+            journal[result["run_id"]] = kept.keep(result)
             counts[result["status"]] = counts.get(result["status"], 0) + 1
             invocation["counts"][result["status"]] = invocation["counts"].get(result["status"], 0) + 1
             invocation["ran"].append(result["run_id"])
