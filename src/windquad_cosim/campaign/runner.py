@@ -293,7 +293,7 @@ def _display_path(path: Path) -> str:
         return str(path)
 
 
-ROWS_PER_SLICE = 10_000
+ROWS_PER_SLICE = 2_000  # rows made as Python dicts at once: a slice of 10,000 peaked at 40-70 MB of them, 2,000 at 8 MB
 
 
 def _joined(parts: list[pa.Table]) -> pa.Table:
