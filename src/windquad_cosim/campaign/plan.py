@@ -55,7 +55,7 @@ def plan_of(exp: Experiment, out_dir: Path, retry_failed: bool = False, fresh: b
     """The state of every run of exp in out_dir/<name>/, as the next run-campaign would find it
     (--fresh: every run to run, every finished one set aside)."""
     directory = campaign_folder(out_dir, exp.name)
-    journal = read_journal(directory) if (directory / "runs").is_dir() else {}
+    journal = read_journal(directory, ("status",)) if (directory / "runs").is_dir() else {}
     current = {r.run_id for r in exp.runs}
     states = {}
     for run in exp.runs:

@@ -172,10 +172,13 @@ def _provenance(exp: Experiment) -> dict[str, Any]:
             **({"sources": exp.sources} if exp.sources else {})}
 
 
-def read_journal(directory: Path) -> dict[str, dict]:
-    """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files."""
+def read_journal(directory: Path, keys: Iterable[str] | None = None) -> dict[str, dict]:
+    """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files.
+    With `keys`, of each line only those (kept_entries.py: 100,000 whole lines held 1.3 GB)."""
     damaged: list[Damaged] = []
-    entries = {e["run_id"]: e for e in read_lines(directory / "runs", damaged)}
+    fields = KeptFields(keys) if keys is not None else None
+    entries = {e["run_id"]: fields.keep(e) if fields is not None else e
+               for e in read_lines(directory / "runs", damaged)}
     entries.update(ResultsFolder(directory).journal())
     said_damaged(directory, damaged, entries)
     return entries
@@ -471,7 +474,7 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
     (directory / "timeseries").mkdir(parents=True, exist_ok=True)
     for leftovers in (directory / ".tmp", directory / "runs" / ".tmp"):  # of a killed write
         remove(leftovers, directory)
-    journal = read_journal(directory)
+    journal = read_journal(directory, (*kept_keys(exp), "metric_settings", "series"))  # what resuming reads
     _drop_lost_series(directory, journal, options.verify)
     current = {r.run_id for r in exp.runs}
     for run_id in [k for k in journal if k not in current]:
