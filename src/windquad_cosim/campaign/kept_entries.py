@@ -9,9 +9,12 @@ a fixed set of keys in one tuple, the keys shared by every run of the campaign."
 
 from __future__ import annotations
 
+from itertools import repeat
 from typing import Any, Iterable, Iterator, Mapping
 
 _ABSENT = object()  # a key the entry did not have (get() gives the default, as a dict's would)
+_SHARED = (str, dict, list)  # the values equal ones of which are kept once (the run id: never equal)
+MAX_TEXTS = 10_000
 
 
 class KeptFields:
@@ -20,22 +23,25 @@ class KeptFields:
     def __init__(self, keys: Iterable[str]) -> None:
         self.keys = tuple(dict.fromkeys(("run_id", "status", *keys)))
         self.index = {k: i for i, k in enumerate(self.keys)}
-        self._shared: dict[str, Any] = {}  # equal non-numbers (overrides, loop, status) kept once
+        self._texts: dict[str, str] = {}  # equal texts (status, loop, notes) kept once
+        self._objects: list = []  # equal tables and lists (overrides, metric settings) kept once
 
     def keep(self, entry: Mapping[str, Any]) -> "KeptEntry":
-        values = []
-        for k in self.keys:
-            v = entry.get(k, _ABSENT)
-            if isinstance(v, (str, dict, list)):
-                v = self._share(v)
-            values.append(v)
-        return KeptEntry(self, tuple(values))
+        run_id, *values = map(entry.get, self.keys, repeat(_ABSENT))  # (in C: a resume keeps 100,000 lines)
+        return KeptEntry(self, (run_id, *(self._share(v) if v.__class__ in _SHARED else v for v in values)))
 
     def _share(self, value):
-        key = value if isinstance(value, str) else repr(value)
-        if len(key) > 1000:  # a long message: seldom the same, not worth a table entry
-            return value
-        return self._shared.setdefault(key, value)
+        if value.__class__ is str:  # (a run's own message: kept as it is once the table is full)
+            known = self._texts.get(value)
+            if known is None and len(value) <= 1000 and len(self._texts) < MAX_TEXTS:
+                known = self._texts[value] = value
+            return value if known is None else known
+        for known in self._objects:  # a campaign's few overrides and [metrics] settings
+            if known == value:
+                return known
+        if len(self._objects) < 8:
+            self._objects.append(value)
+        return value
 
 
 class KeptEntry(Mapping):
