@@ -19,7 +19,6 @@ by tests/test_repository.py)."""
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 import threading
@@ -38,12 +37,9 @@ def _experiment(runs: int, folder: Path) -> Path:
 
 def dry_run(runs: int, folder: Path) -> str:
     path = _experiment(runs, folder)
-    t0 = time.perf_counter()
-    subprocess.run([str(Path(sys.executable).parent / "windquad"), "run-campaign", str(path), "--dry-run"],
-                   check=True, stdout=subprocess.DEVNULL)
-    wall = time.perf_counter() - t0
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    return f"dry run of {runs} runs: {wall:.2f} s, peak RSS {rss:.0f} MB"
+    wall, peak = _timed([str(Path(sys.executable).parent / "windquad"), "run-campaign", str(path), "--dry-run",
+                         "--out-dir", str(folder / "results")])
+    return f"dry run of {runs} runs: {wall:.2f} s, peak RSS {peak}"
 
 
 def _rss_kb(pid: int) -> int:
@@ -130,12 +126,24 @@ def short_campaign(runs: int, folder: Path, stop: float = 5.0, series: bool = Fa
         again = run_campaign(load_experiment(path), options)
         lines.append(f"resume of the finished campaign (load + nothing to run, in process): "
                      f"{time.perf_counter() - t1:.2f} s, ran {again.ran}")
-        t2 = time.perf_counter()
-        subprocess.run([str(Path(sys.executable).parent / "windquad"), "run-campaign", str(path), "--dry-run"],
-                       check=True, stdout=subprocess.DEVNULL)
-        lines.append(f"run-campaign --dry-run at {runs} runs: {time.perf_counter() - t2:.2f} s, peak RSS "
-                     f"{resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024:.0f} MB")
+        # on the campaign's folder (without --out-dir it read ./results, which holds no such campaign)
+        wall, peak = _timed([str(Path(sys.executable).parent / "windquad"), "run-campaign", str(path), "--dry-run",
+                             "--out-dir", str(options.out_dir)])
+        lines.append(f"run-campaign --dry-run at {runs} runs: {wall:.2f} s, peak RSS {peak}")
     return "\n".join(lines)
+
+
+def _timed(command: list[str]) -> tuple[float, str]:
+    """A command's wall time and peak RSS, the RSS by /usr/bin/time (the children's ru_maxrss of this
+    process starts a forked child at this process's own size: it said 1.4 GB of a 220 MB dry run)."""
+    timer = Path("/usr/bin/time")
+    prefix = [str(timer), "-f", "%M"] if timer.is_file() else []
+    t0 = time.perf_counter()
+    done = subprocess.run(prefix + command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    last = done.stderr.strip().splitlines()[-1:] if prefix else []
+    peak = f"{int(last[0]) / 1024:.0f} MB" if last and last[0].isdigit() else "(no /usr/bin/time)"
+    return wall, peak
 
 
 def scheduler(tasks: int = 2000) -> str:
