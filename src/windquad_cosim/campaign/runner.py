@@ -174,7 +174,7 @@ def _provenance(exp: Experiment) -> dict[str, Any]:
 
 def read_journal(directory: Path, keys: Iterable[str] | None = None) -> dict[str, dict]:
     """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files.
-    With `keys`, of each line only those (kept_entries.py: 100,000 whole lines held 1.3 GB)."""
+    With `keys`, of each line only those (kept_entries.py: 100,000 whole lines held some 1.4 GB)."""
     damaged: list[Damaged] = []
     fields = KeptFields(keys) if keys is not None else None
     entries = {e["run_id"]: fields.keep(e) if fields is not None else e
