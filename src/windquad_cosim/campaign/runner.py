@@ -46,7 +46,9 @@ from .executors import Executor, open_executor
 from .experiment import Experiment, Run
 from .extra_metrics import extra_names, parse_extras
 from .folder import LOCK_NAME, move, remove
-from .journal_lines import LineJournal, read_lines
+from .journal_lines import PATTERN as LINES_PATTERN
+from .journal_lines import Damaged, LineJournal, read_lines, said_damaged
+from .kept_entries import KeptFields
 from .metrics import ESTIMATE_NAMES, METRIC_BY_NAME, METRIC_NAMES
 from .options import CampaignOptions
 from .results_folder import METRIC_SEAL, ResultsFolder, metric_seal
@@ -120,10 +122,15 @@ def _provenance(exp: Experiment) -> dict[str, Any]:
             **({"sources": exp.sources} if exp.sources else {})}
 
 
-def read_journal(directory: Path) -> dict[str, dict]:
-    """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files."""
-    entries = {e["run_id"]: e for e in read_lines(directory / "runs")}
+def read_journal(directory: Path, keys: Iterable[str] | None = None) -> dict[str, dict]:
+    """Every run's journal entry: a metrics-only campaign's lines (journal_lines.py), then the files.
+    With `keys`, of each line only those (kept_entries.py: 100,000 whole lines held some 1.4 GB)."""
+    damaged: list[Damaged] = []
+    fields = KeptFields(keys) if keys is not None else None
+    entries = {e["run_id"]: fields.keep(e) if fields is not None else e
+               for e in read_lines(directory / "runs", damaged)}
     entries.update(ResultsFolder(directory).journal())
+    said_damaged(directory, damaged, entries)
     return entries
 
 
@@ -132,6 +139,11 @@ def run_values(run: Run) -> dict[str, Any]:
     FMU gets it (the start value where nothing sets it), then the master
     settings, the recording interval and the step multiples."""
     return run.effective_values()
+
+
+def kept_keys(exp: Experiment) -> tuple[str, ...]:
+    """What _row reads of a journal entry: what a campaign keeps in memory of each finished run."""
+    return (*BOOKKEEPING, "overrides", *METRIC_NAMES, *ESTIMATE_NAMES, *extra_names(exp.metric_settings.extra))
 
 
 def _row(run: Run, entry: dict, exp: Experiment) -> dict:
@@ -234,7 +246,7 @@ def _display_path(path: Path) -> str:
         return str(path)
 
 
-ROWS_PER_SLICE = 10_000
+ROWS_PER_SLICE = 2_000  # rows made as Python dicts at once: a slice of 10,000 peaked at 40-70 MB of them, 2,000 at 8 MB
 
 
 def _joined(parts: list[pa.Table]) -> pa.Table:
@@ -401,9 +413,10 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
                                 "it is not a campaign's results folder, and --fresh deletes nothing there; "
                                 "choose another --out-dir or campaign name")
         finished = [*(directory / "runs").glob("*.json"), *(directory / "timeseries").glob("*.parquet")]
-        if finished:
-            aside = _set_aside(directory, finished)
-            runs = len({p.stem for p in finished})
+        lines = sorted((directory / "runs").glob(LINES_PATTERN))  # a metrics-only campaign's journal
+        if finished or lines:
+            runs = len({p.stem for p in finished} | {e["run_id"] for e in read_lines(directory / "runs")})
+            aside = _set_aside(directory, finished + lines)
             print(f"{exp.name}: --fresh: {runs} earlier runs moved to {aside} (nothing deleted)", file=sys.stderr)
         for name in FRESH_DELETES:
             remove(directory / name, directory)
@@ -411,7 +424,7 @@ def _prepare(exp: Experiment, directory: Path, options: CampaignOptions) -> dict
     (directory / "timeseries").mkdir(parents=True, exist_ok=True)
     for leftovers in (directory / ".tmp", directory / "runs" / ".tmp"):  # of a killed write
         remove(leftovers, directory)
-    journal = read_journal(directory)
+    journal = read_journal(directory, (*kept_keys(exp), "metric_settings", "series"))  # what resuming reads
     _drop_lost_series(directory, journal, options.verify)
     current = {r.run_id for r in exp.runs}
     for run_id in [k for k in journal if k not in current]:
@@ -580,6 +593,8 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, exec
     except BaseException:
         executor.close()
         raise
+    kept = KeptFields(kept_keys(exp))  # in memory only what runs.parquet reads (kept_entries.py)
+    journal = {run_id: kept.keep(entry) for run_id, entry in journal.items()}
     folder = ResultsFolder(directory)
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     invocation = new_invocation(exp, options, started)
@@ -616,7 +631,7 @@ def _run_locked(exp: Experiment, options: CampaignOptions, directory: Path, exec
                 if result.get("series"):  # a hand-edited metric is found by the next resume (_refresh_metrics)
                     result[METRIC_SEAL] = metric_seal(result)
                 folder.write_entry(result)
-            journal[result["run_id"]] = result
+            journal[result["run_id"]] = kept.keep(result)
             counts[result["status"]] = counts.get(result["status"], 0) + 1
             invocation["counts"][result["status"]] = invocation["counts"].get(result["status"], 0) + 1
             invocation["ran"].append(result["run_id"])
