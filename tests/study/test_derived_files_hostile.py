@@ -34,3 +34,13 @@ def test_a_damaged_or_foreign_tune_json_is_refused_by_the_report_naming_it(tmp_p
     (tmp_path / "tune.json").write_text(text)
     with pytest.raises(ResultsError, match=r"tune\.json: " + re.escape(says) + r".*windquad tune. command again"):
         tune_section(tmp_path)
+
+
+def test_the_sensitivity_figure_draws_the_tracking_errors_first_a_twins_among_them():
+    from windquad_cosim.study.sensitivity_report import MAX_METRICS, figure_metrics
+
+    metrics = [f"other_{i}" for i in range(20)] + ["rms_pos_error_ss", "kinematic_rms_pos_error_ss"]
+    shown = figure_metrics(metrics)
+    assert shown[:2] == ["rms_pos_error_ss", "kinematic_rms_pos_error_ss"]
+    assert len(shown) == MAX_METRICS and shown[2:] == metrics[:MAX_METRICS - 2]
+    assert figure_metrics(["a", "b"]) == ["a", "b"]

@@ -59,6 +59,13 @@ def _read(path: Path) -> pd.DataFrame:
     return df
 
 
+def figure_metrics(metrics: list[str]) -> list[str]:
+    """The metrics the figure draws: the tracking errors first (the question the studies ask, a
+    kinematic twin's as well as the vehicle's), then the others in the table's order, MAX_METRICS in all."""
+    tracking = [m for m in metrics if "pos_error" in m]
+    return (tracking + [m for m in metrics if m not in tracking])[:MAX_METRICS]
+
+
 def sensitivity_section(results_dir: Path) -> list[Block]:
     path = Path(results_dir) / SENSITIVITY_FILE
     if not path.is_file():
@@ -87,9 +94,10 @@ def sensitivity_section(results_dir: Path) -> list[Block]:
                 for r in pairs.itertuples()]
         blocks += [Heading(3, "Second-order indices"), Table(["metric", "pair", "S2", "S2_conf"], rows,
                                                               [False, False, True, True])]
-    shown = metrics[:MAX_METRICS]
+    shown = figure_metrics(metrics)
     blocks.append(Image(figure_png(_figure(df, shown, method)), "sensitivity.png",
                         f"sensitivity indices of {', '.join(shown)}"))
     if len(metrics) > MAX_METRICS:
-        blocks.append(Para(f"The figure shows the first {MAX_METRICS} of {len(metrics)} metrics; the table all."))
+        blocks.append(Para(f"The figure shows {MAX_METRICS} of {len(metrics)} metrics, the tracking errors first "
+                           "(every `*pos_error*` metric, a twin's too); the table lists all."))
     return blocks
