@@ -191,3 +191,32 @@ def test_the_reproductions_experiment_changed_by_set_says_it_is_not_the_reproduc
     assert ("This campaign runs the paper reproduction's experiment `experiments/paper_straight_line.toml`, "
             "changed here (`master.stop_time = 6.0`)") in md
     assert "This campaign is part of the paper reproduction" not in md
+
+
+def test_a_metrics_only_campaign_says_once_that_it_keeps_no_series(tmp_path, ishigami_fmu):
+    path = tmp_path / "mo.toml"
+    path.write_text(f"""connections = []
+[campaign]
+name = "mo"
+series = false
+[master]
+step = 1.0
+stop_time = 1.0
+[record]
+variables = ["f.y"]
+[components.f]
+fmu = "{ishigami_fmu}"
+[design]
+method = "grid"
+[design.values]
+"f.x1" = [-1.0, 0.0, 1.0]
+[metrics]
+extra = ["final(f.y)"]
+""")
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "res", workers=1,
+                                                                 progress=False))
+    md = write_report(result.directory)[0].read_text()
+    selected = md[md.index("## Selected runs"):]
+    assert selected.count("keeps no time series") == 1
+    assert "No figure: no time series recorded" not in md
+    assert selected.count("run id: ") == 3  # each run still named with its values

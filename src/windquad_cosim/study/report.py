@@ -440,18 +440,27 @@ def _selected_section(c: _Campaign, selected: int | None) -> list[Block]:
     """The time series of a few runs: those manifest.json selects, else the best, the median and
     the worst by a metric (study/selection.py)."""
     picked, how = _selected_ids(c, selected)
-    blocks: list[Block] = [Heading(2, "Selected runs"),
-                           Para(f"Time series of {how}." if picked else "No run selected.")]
+    folder = ResultsFolder(c.results_dir)
+    # a campaign that keeps no series (metrics-only): said once, not under every run
+    none_kept = bool(picked) and not any(folder.has_series(rid) for rid, _ in picked)
+    if not picked:
+        text = "No run selected."
+    elif none_kept:
+        text = (f"The runs are {how}. No figure: this campaign keeps no time series (a metrics-only "
+                f"campaign, `series = false`); `windquad rerun {c.results_dir} RUN_ID` writes a run's series.")
+    else:
+        text = f"Time series of {how}."
+    blocks: list[Block] = [Heading(2, "Selected runs"), Para(text)]
     by_id = c.runs.set_index("run_id", drop=False)
     for rid, place in picked:
         row = by_id.loc[rid]
         if isinstance(row, pd.DataFrame):  # a duplicated run_id: take its first row
             row = row.iloc[0]
-        blocks += _selected_run(c, rid, row, place)
+        blocks += _selected_run(c, rid, row, place, draw=not none_kept)
     return blocks
 
 
-def _selected_run(c: _Campaign, rid: str, row: pd.Series, place: str = "") -> list[Block]:
+def _selected_run(c: _Campaign, rid: str, row: pd.Series, place: str = "", draw: bool = True) -> list[Block]:
     facts = [f"status: {row['status']}" + (f" ({_short(row['message'])})" if row["message"] else "")]
     if c.swept:
         facts.append(_swept_text(row, c.swept))
@@ -460,6 +469,8 @@ def _selected_run(c: _Campaign, rid: str, row: pd.Series, place: str = "") -> li
     name = run_name(row, c.swept, c.manifest)
     facts.append(f"run id: {rid}")
     blocks: list[Block] = [Heading(3, f"{place}: {name}" if place else name), Bullets(facts)]
+    if not draw:
+        return blocks
     df, why = _read_series(c.results_dir, rid)
     if df is None:
         return blocks + [Para(f"No figure: {why}.")]
