@@ -35,6 +35,7 @@ def test_an_empty_python_source_says_it_has_no_fmi2slave_class_naming_the_file_i
     assert ".build-" not in out.stderr  # the cache's temporary copy is not what the user wrote
 
 
+@pytest.mark.slow
 def test_a_syntax_error_in_a_python_source_names_the_users_file_and_line(tmp_path):
     broken = tmp_path / "broken.py"
     broken.write_text("x = 1\ndef f(:\n")
@@ -43,6 +44,7 @@ def test_a_syntax_error_in_a_python_source_names_the_users_file_and_line(tmp_pat
     assert f'File "{broken}", line 2' in out.stderr and "SyntaxError" in out.stderr and ".build-" not in out.stderr
 
 
+@pytest.mark.slow
 def test_a_source_that_raises_on_import_shows_its_own_frame_and_error_only(tmp_path):
     boom = tmp_path / "boom.py"
     boom.write_text('raise RuntimeError("no gains")\n')

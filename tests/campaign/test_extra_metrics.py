@@ -48,6 +48,7 @@ extra = [{", ".join(f'"{e}"' for e in extra)}]
     return path
 
 
+@pytest.mark.slow
 def test_final_mean_min_max_rms_of_an_integrator_are_its_exact_values_with_unit_and_description(tmp_path, integrator):
     extra = ["final(i.x)", "mean(i.x)", "min(i.x, 1)", "max(i.x,0.5,1.0)", "rms(i.x)"]
     result = run_campaign(load_experiment(experiment(tmp_path, integrator, extra)),
@@ -67,6 +68,7 @@ def test_final_mean_min_max_rms_of_an_integrator_are_its_exact_values_with_unit_
     assert b"0.5 <= t <= 1" in table.schema.field("max(i.x, 0.5, 1)").metadata[b"description"]
 
 
+@pytest.mark.slow
 def test_a_changed_extra_list_is_measured_again_from_the_stored_series_without_running(tmp_path, integrator):
     out = CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False)
     run_campaign(load_experiment(experiment(tmp_path, integrator, ["final(i.x)"])), out)

@@ -93,6 +93,7 @@ def test_a_results_folder_that_is_a_link_is_refused(tmp_path):
     assert (victim / "runs" / "k.json").read_text() == "{}" and not (victim / "runs.parquet").exists()
 
 
+@pytest.mark.slow
 def test_no_folder_is_made_through_a_link_out_of_the_results(tmp_path):
     folder = campaign(tmp_path)
     outside = tmp_path / "outside"
@@ -122,6 +123,7 @@ def test_a_finished_run_whose_series_is_lost_or_damaged_runs_again(tmp_path):
     assert series.groupby("run_id").size().tolist() == [41, 41]
 
 
+@pytest.mark.slow
 def test_result_files_get_the_mode_any_file_gets(tmp_path):
     folder = campaign(tmp_path)
     mask = os.umask(0)
@@ -193,6 +195,7 @@ def test_a_string_order_is_refused_not_split_into_letters():
     assert run.returncode == 1 and "master.order must be a list of component names" in run.stderr
 
 
+@pytest.mark.slow
 def test_a_memory_limit_too_small_to_start_says_so(tmp_path):
     folder = campaign(tmp_path, run_memory=100 << 20)
     runs = pd.read_parquet(folder / "runs.parquet")

@@ -176,6 +176,7 @@ def test_every_shipped_paper_and_robustness_experiment_flies_every_shipped_contr
         assert all(not math.isnan(r["rms_pos_error"]) for r in runs)
 
 
+@pytest.mark.slow
 def test_a_point_past_the_merged_design_says_why_the_design_is_shorter():
     out = windquad("simulate", SINUSOID, "--point", 2, "--controller", "@fmus/controller_pid")
     assert out.returncode == 2

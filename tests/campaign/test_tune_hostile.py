@@ -60,6 +60,7 @@ def test_a_tune_db_with_optunas_table_names_but_not_its_columns_is_refused_namin
         open_study(tmp_path, "x", spec())
 
 
+@pytest.mark.slow
 def test_tune_on_a_damaged_tune_db_says_error_with_the_file_not_a_traceback(tmp_path):
     path = tmp_path / "t.toml"
     path.write_text(f'extends = "{STRAIGHT}"\n[campaign]\nname = "t"\n[master]\nstop_time = 0.5\n'

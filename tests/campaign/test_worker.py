@@ -237,6 +237,7 @@ def test_a_campaign_that_ends_leaves_another_campaigns_workers_running(tmp_path)
     assert getattr(outcome["long"], "counts", outcome["long"]) == {"completed": 3}
 
 
+@pytest.mark.slow
 def test_a_batch_whose_worker_cannot_restart_keeps_its_finished_runs(tmp_path):
     """A Dask task's batch: the run that crashed its worker is recorded, the next one cannot get a
     worker (the interpreter to spawn is gone), and the batch ends there with what it has done."""

@@ -77,6 +77,7 @@ def test_rerun_of_a_run_that_timed_out_stops_at_the_campaigns_run_timeout(timed_
     assert took < 60, took
 
 
+@pytest.mark.slow
 def test_rerun_takes_its_own_run_timeout_before_the_campaigns(timed_out, tmp_path):
     rid = pq.read_table(timed_out / "runs.parquet").column("run_id")[1].as_py()
     result = invoke("rerun", timed_out, rid, "--run-timeout", "0.5", "--out", tmp_path / "again.parquet")

@@ -59,6 +59,7 @@ def test_a_dry_run_lists_each_runs_state_and_changes_nothing(tmp_path, built_fmu
     assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*")) == before
 
 
+@pytest.mark.slow
 def test_run_campaign_takes_the_master_options_of_simulate(tmp_path, built_fmus):
     a = experiment(tmp_path, "first", [0.0])
     code, out, err = windquad("run-campaign", a, "-o", tmp_path / "res", "-j", 1, "--no-report", "--stop-time", 2,

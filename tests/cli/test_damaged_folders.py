@@ -143,6 +143,7 @@ def test_an_output_in_proc_is_an_error_line_not_a_traceback(campaign, ids, tmp_p
     assert result.exit_code != 0 and "/proc/windquad" in result.output, result.output
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["export", "plot", "report", "rerun"])
 def test_a_read_only_results_folder_is_an_error_line_for_the_commands_that_write_into_it(campaign, ids, tmp_path,
                                                                                           command):

@@ -14,6 +14,7 @@ ROOT = project_root()
 PAGES = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", sorted(documents(ROOT)), ids=lambda p: p.name)
 def test_a_generated_document_is_what_the_code_gives_today(path):
     text = documents(ROOT)[path]

@@ -59,6 +59,7 @@ def test_a_csv_table_is_held_or_interpolated_with_the_units_of_its_header(tmp_pa
     assert read_provenance(held.schema)["fmus"]["src"]["sha256"]  # in provenance like any FMU
 
 
+@pytest.mark.slow
 def test_a_parquet_table_takes_its_units_from_field_metadata(tmp_path):
     table = pa.table({"t": [0.0, 1.0], "gust": pa.array([0.5, 1.5])})
     schema = pa.schema([pa.field("t", pa.float64()), pa.field("gust", pa.float64(), metadata={"unit": "m/s"})])

@@ -64,6 +64,7 @@ def test_a_column_named_like_its_own_c_field_builds(tmp_path):
 
 @pytest.mark.parametrize("column, kind", [(pa.array([[1], [2]]), "list<"),
                                           (pa.array([0, 1], pa.timestamp("s")), "timestamp[")])
+@pytest.mark.slow
 def test_a_parquet_column_of_lists_or_timestamps_is_refused_with_its_type(tmp_path, column, kind):
     path = tmp_path / "t.parquet"
     pq.write_table(pa.table({"time": [0.0, 1.0], "x": column}), path)
@@ -79,6 +80,7 @@ def test_a_table_of_more_columns_than_the_cap_is_refused_at_once_naming_the_sett
         read_table(path)
 
 
+@pytest.mark.slow
 def test_twenty_thousand_columns_are_refused_in_seconds_by_the_default_cap(tmp_path):
     path = csv(tmp_path, "time," + ",".join(f"c{i}" for i in range(20000)) + "\n0" + ",1" * 20000 + "\n")
     out = windquad("table-fmu", path, "-o", tmp_path / "t.fmu")

@@ -211,6 +211,7 @@ def test_swap_from_the_command_line(py_fmu, fmu, comparison_system):
         assert ": completed" in out.stdout and "tracking error" in out.stdout
 
 
+@pytest.mark.slow
 def test_reused_instances_give_the_same_run_as_fresh_ones(py_fmu, tmp_path):
     """fmi2Reset of a pythonfmu FMU makes a new Python object: a pooled
     instance starts from the parameters' start values, not from the last run."""

@@ -127,6 +127,7 @@ def test_the_runs_shown_are_the_best_the_median_and_the_worst_by_the_tracking_er
     assert "chosen by it: best, median, worst (lowest is best)" in md
 
 
+@pytest.mark.slow
 def test_a_long_flat_trajectory_is_drawn_not_to_scale_and_says_so_beside_the_plane_error(grid):
     df = _series(grid["dir"], grid["runs"]["run_id"].iloc[0])
     assert df["plant.x"].max() - df["plant.x"].min() > 20 * (df["plant.y"].max() - df["plant.y"].min())
