@@ -251,6 +251,8 @@ def test_small_step_size_study_is_first_order(tmp_path):
     assert "order_max_pos" in out.output and "gauss-seidel" in out.output
     md = (result.directory / "accuracy.md").read_text()
     assert "Observed order" in md and "accuracy.png" in md
+    # a sample-and-hold study: no adaptive comparison (it would take the step to microseconds), said
+    assert "## Adaptive step against fixed step" in md and "Not measured" in md
     assert (result.directory / "accuracy.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -433,6 +433,14 @@ def _scenario_section(results_dir: Path) -> list[str]:
 TOLERANCES = (1e-2, 1e-3, 1e-4)  # m: the adaptive step's tolerances the accuracy report measures
 
 
+def mid_step(spec: SystemSpec) -> bool:
+    """Whether the study flies the mid-step controller (controller.discretisation = 1, set or by
+    default): the adaptive comparison's premise. A sample-and-hold controller's error is first order
+    in the step, so tolerances of 1e-4 m would take the adaptive step down to microseconds (a million
+    steps for a 12 s run)."""
+    return int(resolve_parameters(spec_parameters(spec)).get("controller.discretisation", 1)) == 1
+
+
 def adaptive_comparison(results_dir: Path | str, errors: pd.DataFrame) -> pd.DataFrame:
     """The adaptive step (master/execution/adaptive.py) on the study's scenario with the default master and
     controller, at each of TOLERANCES, next to the study's fixed steps: the error reached (against the
@@ -460,6 +468,8 @@ def adaptive_comparison(results_dir: Path | str, errors: pd.DataFrame) -> pd.Dat
                      "wall_s": float(by_id.loc[r["run_id"], "step_s"]), "max_pos_diff": r["max_pos_diff"],
                      "rms_pos_diff": r["rms_pos_diff"]})
     spec = run_spec(manifest, runs[runs["run_id"] == fixed["run_id"].iloc[0]].iloc[0])
+    if not mid_step(spec):
+        return pd.DataFrame()
     ref = reference_for_spec(spec)
     for tol in TOLERANCES:
         s = copy.deepcopy(spec)
@@ -506,7 +516,9 @@ def plot_adaptive(table: pd.DataFrame, path: Path | str) -> Path:
 def _adaptive_section(results_dir: Path, errors: pd.DataFrame) -> list[str]:
     table = adaptive_comparison(results_dir, errors)
     if table.empty:
-        return []
+        return ["## Adaptive step against fixed step", "",
+                "Not measured: the comparison is made against the study's Gauss-Seidel, zoh runs of the "
+                "mid-step controller (`controller.discretisation = 1`), and this study has none.", ""]
     png = plot_adaptive(table, results_dir / "accuracy_adaptive.png")
     table.to_json(results_dir / "adaptive.json", orient="records", indent=1)
     return [
