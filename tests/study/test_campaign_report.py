@@ -195,25 +195,9 @@ def test_the_reproductions_experiment_changed_by_set_says_it_is_not_the_reproduc
 
 
 def test_a_metrics_only_campaign_says_once_that_it_keeps_no_series(tmp_path, ishigami_fmu):
-    path = tmp_path / "mo.toml"
-    path.write_text(f"""connections = []
-[campaign]
-name = "mo"
-series = false
-[master]
-step = 1.0
-stop_time = 1.0
-[record]
-variables = ["f.y"]
-[components.f]
-fmu = "{ishigami_fmu}"
-[design]
-method = "grid"
-[design.values]
-"f.x1" = [-1.0, 0.0, 1.0]
-[metrics]
-extra = ["final(f.y)"]
-""")
+    from tests.campaign.test_metrics_only import experiment as metrics_only_experiment
+
+    path = metrics_only_experiment(tmp_path, ishigami_fmu, 3)  # three runs, series = false
     result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "res", workers=1,
                                                                  progress=False))
     md = write_report(result.directory)[0].read_text()
