@@ -56,6 +56,8 @@ $(VENV)/.dev: $(VENV)/.runtime
 
 # an extra keeps the runtime lean, but for nbformat, which the notebook extra needs (nbclient)
 extra-%: $(VENV)/.runtime ## add an extra of pyproject.toml to the venv: extra-tune, extra-dask, extra-notebook
+	@$(PY) -c "import sys, tomllib; x = tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']; \
+	  sys.exit(None if '$*' in x else 'make extra-$*: pyproject.toml has no extra named $*; its extras: ' + ', '.join(x))"
 	@echo "installing the $* extra into $(VENV)"
 	@$(UV_PIP) $(if $(filter notebook,$*),--override build/tools/no-cmake.txt,$(LEAN)) -e '.[$*]'
 

@@ -41,3 +41,18 @@ def test_a_command_that_needs_the_study_extra_names_it(built_fmus, tmp_path):
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     assert "from the 'study' extra, which is not installed: `make extra-study` in the repository" in proc.stderr
+
+
+def test_make_extra_of_a_name_pyproject_has_not_fails_listing_the_extras_and_installs_nothing():
+    import os
+    import shutil
+
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MAKE")}
+    # -o: the venv's stamp is taken as made (a test never reinstalls the suite's own venv)
+    proc = subprocess.run(["make", "-s", "-o", ".venv/.runtime", "extra-bogus"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "pyproject.toml has no extra named bogus; its extras: study, python, tune" in proc.stderr
+    assert "installing" not in proc.stdout
