@@ -11,7 +11,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from tests.support import damaged_folders as dmg
@@ -169,6 +169,8 @@ def test_commands_that_only_read_work_on_a_read_only_folder(campaign, ids, tmp_p
 # ----------------------------------------------------------------------------- at random
 
 def _damage_bytes(data: bytes, where: float, how: str) -> bytes:
+    if not data:  # a file an earlier step truncated to nothing: no byte left to flip or zero
+        return data
     i = min(len(data) - 1, int(where * len(data)))
     if how == "truncate":
         return data[:i]
@@ -199,6 +201,7 @@ def apply_damage(d: Path, steps) -> None:
 @pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(steps=damage_steps)
+@example(steps=[("runs.parquet", 0.0, "truncate", 0), ("runs.parquet", 0.0, "flip", 0)])  # an emptied file flipped
 def test_an_export_of_a_damaged_folder_is_refused_or_holds_exactly_each_runs_own_series(campaign, tmp_path_factory,
                                                                                        steps):
     original = {p.stem: pq.read_table(p) for p in dmg.series_files(campaign)}
