@@ -1,5 +1,5 @@
-"""The bare package runs a system; a command that needs an extra (pandas, matplotlib, scipy:
-the study extra) says which, instead of a traceback."""
+"""The bare package runs a system; a command that needs an extra (pandas, matplotlib: the study
+extra) says which, instead of a traceback; what `make run-campaign` runs needs no scipy."""
 
 from __future__ import annotations
 
@@ -11,13 +11,18 @@ import pytest
 from windquad_cosim.paths import project_root
 
 ROOT = project_root()
-# the study extra made absent: importing any of its packages raises ModuleNotFoundError, as when not installed
-BLOCK = ("import sys\n"
-         "class Absent:\n"
-         "    def find_spec(self, name, path=None, target=None):\n"
-         "        if name.partition('.')[0] in ('pandas', 'matplotlib', 'scipy'):\n"
-         "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
-         "sys.meta_path.insert(0, Absent())\n")
+# the study extra made absent, as when not installed
+def _block(*packages: str) -> str:
+    """Code that makes `packages` absent: importing any of them raises ModuleNotFoundError."""
+    return ("import sys\n"
+            "class Absent:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            f"        if name.partition('.')[0] in {packages!r}:\n"
+            "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+            "sys.meta_path.insert(0, Absent())\n")
+
+
+BLOCK = _block("pandas", "matplotlib")
 
 
 def _windquad_without_study(*args: str) -> subprocess.CompletedProcess:
@@ -56,3 +61,31 @@ def test_make_extra_of_a_name_pyproject_has_not_fails_listing_the_extras_and_ins
     assert proc.returncode != 0
     assert "pyproject.toml has no extra named bogus; its extras: study, python, tune" in proc.stderr
     assert "installing" not in proc.stdout
+
+
+def test_the_reference_the_benchmark_intervals_and_the_designs_of_the_runtime_need_no_scipy(tmp_path):
+    """The runtime venv has no scipy (pyproject's run extra): the monolithic reference, the
+    benchmark's t intervals and the lhs design run without it; a sobol design names the extra."""
+    code = _block("scipy") + (
+        "import numpy as np\n"
+        "from windquad_cosim.study.monolithic import simulate_reference\n"
+        "from windquad_cosim.study.benchmark import interval\n"
+        "from windquad_cosim.campaign.experiment import expand_design\n"
+        "out = simulate_reference({}, 2.0, np.linspace(0, 2, 5))\n"
+        "assert np.isfinite(out['plant.x']).all() and out['plant.x'].iloc[-1] > 20\n"
+        "mean, half, n = interval(np.array([1.0, 2.0, 3.0]))\n"
+        # two degrees of freedom have a closed form: t = (2p - 1) sqrt(2 / (4 p (1 - p)))
+        "assert n == 3 and abs(half - 0.95 * (2 / 0.0975) ** 0.5 / 3 ** 0.5) < 1e-12, half\n"
+        "problems = []\n"
+        "points, keys = expand_design({'method': 'lhs', 'samples': 4, 'ranges': {'wind.w0_x': [0, 1]}}, problems)\n"
+        "assert len(points) == 4 and not problems, problems\n"
+        "try:\n"
+        "    expand_design({'method': 'sobol', 'samples': 4, 'ranges': {'wind.w0_x': [0, 1]}}, [])\n"
+        "except ModuleNotFoundError as exc:\n"
+        "    print('absent:', exc.name)\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "absent: scipy" in proc.stdout
+    from windquad_cosim.cli.main import EXTRAS
+
+    assert EXTRAS["scipy"] == "tune"  # the error names `make extra-tune`, which installs scipy

@@ -107,8 +107,8 @@ def test_phi_zero_is_fine_without_sliding():
 
 @pytest.mark.slow
 def test_reference_is_converged_and_solver_independent():
-    """DOP853 at 1e-10 against Radau at 1e-9 over the wind change: far below any
-    co-simulation difference (>= 5e-3 m at the finest step of the study)."""
+    """The built-in Dormand-Prince 5(4) at 1e-10 against scipy's Radau (implicit) at 1e-9 over the
+    wind change: far below any co-simulation difference (>= 5e-3 m at the finest step of the study)."""
     times = np.arange(0, 626) * 0.04
     a = simulate_reference({}, 25.0, times)
     b = simulate_reference({}, 25.0, times, method="Radau", rtol=1e-9, atol=1e-9)

@@ -69,7 +69,7 @@ class WindquadGroup(click.Group):
 
 
 # the optional dependencies a command may need (pyproject.toml [project.optional-dependencies])
-EXTRAS = {"pandas": "study", "matplotlib": "study", "scipy": "study", "pythonfmu": "python",
+EXTRAS = {"pandas": "study", "matplotlib": "study", "scipy": "tune", "pythonfmu": "python",
           "optuna": "tune", "cmaes": "tune", "SALib": "tune", "dask": "dask", "distributed": "dask"}
 
 

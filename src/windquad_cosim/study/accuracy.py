@@ -582,7 +582,7 @@ def write_accuracy(results_dir: Path | str, scenarios: bool = True) -> tuple[Pat
         f"{len(errors)} runs, {len(failed)} not completed. Design links to the step: "
         f"{', '.join(step_links(manifest)) or 'none'}.",
         "",
-        "Reference: `windquad_cosim.study.monolithic` (the continuous closed loop, solve_ivp DOP853, "
+        "Reference: `windquad_cosim.study.monolithic` (the continuous closed loop, Dormand-Prince 5(4), "
         "rtol = atol = 1e-10, restarted at the wind's discontinuities; no FMU). "
         "d(t) = |zeta_cosim - zeta_ref| on the recording grid.",
         "",

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from . import student_t
 from .document import Block, Bullets, Heading, Image, Para, Table, figure_png, fmt, write_document
 from .figures import fmu_name
 
@@ -45,9 +46,7 @@ def interval(values: np.ndarray) -> tuple[float, float, int]:
         return math.nan, math.nan, 0
     if n == 1:
         return float(v[0]), math.nan, 1
-    from scipy.stats import t
-
-    return float(v.mean()), float(t.ppf(0.975, n - 1) * v.std(ddof=1) / math.sqrt(n)), n
+    return float(v.mean()), float(student_t.quantile(0.975, n - 1) * v.std(ddof=1) / math.sqrt(n)), n
 
 
 def controller_names(runs: pd.DataFrame, manifest: dict) -> pd.Series:

@@ -1,5 +1,5 @@
 """An independent monolithic reference of the windquad closed loop: Python and
-scipy only, no FMU, no master.
+numpy only, no FMU, no master.
 
 The same equations as the four FMUs (docs/model.md sections 1-4), written once more
 as one ODE and integrated to a tolerance far below any co-simulation error:
@@ -25,14 +25,15 @@ as one ODE and integrated to a tolerance far below any co-simulation error:
       e1 = wrap(psi - raw), e2 = r - psi_d', z = eps e2 + tanh(e1)
       tau_psi = sat(I_z (psi_d'' - 2 z / eps^2), tau_max)
   The sign function (phi = 0 with sliding on) is refused: its closed loop is a
-  Filippov system with sliding motion, which neither solve_ivp nor a
+  Filippov system with sliding motion, which neither an ODE solver nor a
   comparison at O(h) would treat correctly.
 
 The controller's I_z and tau_max and the plant's are separate parameters (as
 in the FMUs); the controller saturates tau_psi with its own tau_max and the
 plant again with its own, and the plant saturates v_q at v_max.
 
-Integration: scipy.integrate.solve_ivp (DOP853 by default, rtol = atol = 1e-10),
+Integration: Dormand-Prince 5(4) (study/dopri5.py, rtol = atol = 1e-10; or any
+method of scipy's solve_ivp by name, when scipy is installed: an independent check),
 restarted at every time-known discontinuity of the right-hand side (t_change,
 gust start and end), so that no step straddles a jump. State-dependent
 switches (the bidirectional flip, e1 crossing +-pi in a turn-around, the
@@ -53,13 +54,13 @@ from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
-from scipy.integrate import solve_ivp
 
 from ..errors import MonolithicError
 from ..fmubuild.declaration import load_declaration
 from ..master.execution import grid_times
 from ..master.system import grid_steps
 from ..paths import models_dir
+from .dopri5 import IntegrationError, integrate
 
 COMPONENTS = ("plant", "wind", "reference", "controller")
 PI = math.pi
@@ -267,11 +268,12 @@ class ClosedLoop:
 
 
 def simulate_reference(parameters: Mapping[str, Any] | None, stop_time: float, times: np.ndarray | None = None,
-                       start_time: float = 0.0, method: str = "DOP853", rtol: float = 1e-10,
+                       start_time: float = 0.0, method: str = "dopri5", rtol: float = 1e-10,
                        atol: float = 1e-10) -> pd.DataFrame:
     """The closed loop from start_time to stop_time, sampled at `times` (default:
     every 0.01 s), as a DataFrame with a time column and the co-simulation's
-    column names ("plant.x", "controller.w_hat_x", ...; see COLUMNS)."""
+    column names ("plant.x", "controller.w_hat_x", ...; see COLUMNS). `method`:
+    "dopri5" (this package's own), or a scipy solve_ivp method ("DOP853", "Radau")."""
     p = resolve_parameters(parameters)
     loop = ClosedLoop(p)
     t0, t1 = float(start_time), float(stop_time)
@@ -299,21 +301,37 @@ def simulate_reference(parameters: Mapping[str, Any] | None, stop_time: float, t
         # the right-hand side as it holds on the open segment (a, b): at an edge
         # where the static wind jumps the solver sees the segment's own side
         after = 0.5 * (a + b) >= loop.t_change
-        sol = solve_ivp(loop.rhs, (a, b), state, args=(after,), method=method, rtol=rtol, atol=atol, dense_output=True)
-        if not sol.success:
-            raise MonolithicError(f"solve_ivp failed on [{a}, {b}]: {sol.message}")
-        if mask.any():
-            states[mask] = sol.sol(times[mask]).T
-            # exact end values where a requested time is the segment's end
-            states[mask & (times == b)] = sol.y[:, -1]
-            states[mask & (times == a)] = state
-        state = sol.y[:, -1].copy()
+        segment, state = _integrate(loop.rhs, a, b, state, times[mask], method, rtol, atol, (after,))
+        states[mask] = segment
 
     rows = [loop.evaluate(t, s) for t, s in zip(times, states)]
     data = {"time": times}
     for name in COLUMNS:
         data[name] = np.array([row[name] for row in rows])
     return pd.DataFrame(data)
+
+
+def _integrate(f, a: float, b: float, state: np.ndarray, times: np.ndarray, method: str, rtol: float, atol: float,
+               args: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The states at `times` (inside [a, b]) and at b."""
+    if method == "dopri5":
+        try:
+            at, end, _ = integrate(f, a, b, state, times, rtol=rtol, atol=atol, args=args)
+        except IntegrationError as exc:
+            raise MonolithicError(f"the reference's integration failed on [{a}, {b}]: {exc}") from None
+        return at, end
+    try:
+        from scipy.integrate import solve_ivp
+    except ImportError:
+        raise MonolithicError(f"method {method!r} is scipy's solve_ivp, and scipy is not installed "
+                              "(make extra-tune installs it); the built-in method is 'dopri5'") from None
+    sol = solve_ivp(f, (a, b), state, args=args, method=method, rtol=rtol, atol=atol, dense_output=True)
+    if not sol.success:
+        raise MonolithicError(f"solve_ivp failed on [{a}, {b}]: {sol.message}")
+    at = sol.sol(times).T if times.size else np.empty((0, state.size))
+    at[times == b] = sol.y[:, -1]  # exact end values where a requested time is the segment's end
+    at[times == a] = state
+    return at, sol.y[:, -1].copy()
 
 
 def spec_parameters(spec) -> dict[str, Any]:
