@@ -85,7 +85,8 @@ kernel: venv ## compile the master's native stepping loop into build/kernel (els
 
 # pytest-xdist spreads the tests over every core (-n auto); `make test` is lint, the fast set and the
 # slow set as three steps, so a failure says which (.ci/run runs it)
-PYTEST := $(PY) -m pytest -n auto
+# --dist loadgroup: the tests of one xdist_group share a worker (the examples run once: tests/cli/test_examples.py)
+PYTEST := $(PY) -m pytest -n auto --dist loadgroup
 
 test: venv-dev fmus ## lint, then the fast tests, then the slow ones (the whole suite)
 	@echo "== lint =="

@@ -22,7 +22,6 @@ from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
 from windquad_cosim.cli.main import main
 from windquad_cosim.fmubuild.build import build_fmu
-from windquad_cosim.master import run
 from windquad_cosim.paths import project_root
 
 REPO = project_root()
@@ -97,16 +96,15 @@ def test_simulate_stops_at_its_timeout(tmp_path, faulty_fmu):
 def test_adaptive_stepping_at_its_minimum_step_warns_and_records_it_per_run(tmp_path, built_fmus):
     sets = {"master.stop_time": 0.0002, "master.step": 0.0002, "record.interval": 0.0002,
             "master.step_control": "adaptive", "master.tolerance": 1e-300}
-    outcome = run(load_experiment(LINE, sets).runs[0].spec)
-    assert outcome.adaptive.at_minimum > 0
-    assert any("accepted at the minimum step" in w and "master.tolerance = 1e-300" in w for w in outcome.warnings)
+    # each run walks its 0.2 ms at the minimum step, 2^16 steps (seconds): one campaign run and one simulate
     exp = tmp_path / "floor.toml"
     exp.write_text(f'extends = "{LINE}"\n[campaign]\nname = "floor"\n[master]\nstop_time = 0.0002\nstep = 0.0002\n'
-                   'step_control = "adaptive"\ntolerance = 1e-300\n[record]\ninterval = 0.0002\n'
-                   '[design]\nmethod = "grid"\n[design.values]\n"wind.w0_x" = [0.0, 1.0]\n')
+                   'step_control = "adaptive"\ntolerance = 1e-300\n[record]\ninterval = 0.0002\n')
     result = run_campaign(load_experiment(exp), CampaignOptions(out_dir=tmp_path / "r", workers=1, progress=False))
     rows = pq.read_table(result.directory / "runs.parquet").to_pylist()
-    assert all(r["adaptive_at_minimum"] > 0 and "accepted at the minimum step" in r["message"] for r in rows)
+    assert len(rows) == 1 and rows[0]["status"] == "completed"
+    assert rows[0]["adaptive_at_minimum"] > 0
+    assert "accepted at the minimum step" in rows[0]["message"] and "master.tolerance = 1e-300" in rows[0]["message"]
     said = windquad("simulate", LINE, *[a for k, v in sets.items() for a in ("--set", f"{k}={v}")])
     assert said.returncode == 0 and "warning: adaptive step:" in said.stderr, said.stderr  # (a real process:
     # simulate runs in a forked child, whose stderr a CliRunner does not capture)

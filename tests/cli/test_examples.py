@@ -128,29 +128,68 @@ def _placeholders(command: str, project: Path) -> str:
     return command.replace("<RUN_ID>", ids[0]).replace("<RUN_A>", ids[0]).replace("<RUN_B>", ids[1])
 
 
-@pytest.mark.slow
-def test_every_example_runs_as_printed(tmp_path, built_fmus):
-    project = _scratch(tmp_path)
+def _run(where: str, kind: str, code: str, project: Path, env: dict) -> subprocess.CompletedProcess:
+    if kind == "python":
+        return subprocess.run([sys.executable, "-c", code], cwd=project, env=env, capture_output=True, text=True)
+    if LONG.search(code):
+        return _parsed(code, project)
+    if INSTALLS.match(code):
+        return subprocess.run(["make", "-n", INSTALLS.match(code).group(1)], cwd=project, env=env,
+                              capture_output=True, text=True)
+    return subprocess.run(["bash", "-c", code], cwd=project, env=env, capture_output=True, text=True)
+
+
+# The reader's checkout after the quick start and every example, shared by the tests below: one
+# xdist worker runs them all (make's --dist loadgroup), so the examples run once per suite.
+QUICK_START = pytest.mark.xdist_group("quick_start")
+
+
+@pytest.fixture(scope="module")
+def quick_start(tmp_path_factory, built_fmus) -> tuple[Path, list[str]]:
+    """(the scratch project, the examples that failed), every example run in reading order. A
+    command printed twice (a --help repeating a page) runs once: the same text in the same
+    checkout, the second time only slower. Copying and editing the template run each time."""
+    project = _scratch(tmp_path_factory.mktemp("examples"))
     env = {**os.environ, "WINDQUAD_PROJECT": str(project), "PATH": f"{project / '.venv' / 'bin'}:{os.environ['PATH']}",
            "EDITOR": "true", "MAKEFLAGS": ""}
     env.pop("VENV", None)
-    failed = []
+    failed, seen = [], set()
     for where, kind, code in examples():
-        if kind == "python":
-            proc = subprocess.run([sys.executable, "-c", code], cwd=project, env=env, capture_output=True, text=True)
-        elif LONG.search(code):
-            proc = _parsed(code, project)
-        elif INSTALLS.match(code):
-            proc = subprocess.run(["make", "-n", INSTALLS.match(code).group(1)], cwd=project, env=env,
-                                  capture_output=True, text=True)
-        else:
-            code = _placeholders(code, project)
-            proc = subprocess.run(["bash", "-c", code], cwd=project, env=env, capture_output=True, text=True)
+        code = _placeholders(code, project) if kind == "shell" else code
+        key = (kind, re.sub(r"^(\.venv/bin/)", "", code.split("  #")[0].split(" #")[0]).strip())
+        if key in seen and not code.startswith(("cp ", "$EDITOR")):
+            continue
+        seen.add(key)
+        proc = _run(where, kind, code, project, env)
         if proc.returncode != 0:
             failed.append(f"{where}: {code}\n  exit {proc.returncode}: {(proc.stderr or proc.stdout)[-600:]}")
+    return project, failed
+
+
+@pytest.mark.slow
+@QUICK_START
+def test_every_example_runs_as_printed(quick_start):
+    project, failed = quick_start
     assert not failed, "examples that do not run as printed:\n" + "\n".join(failed)
     assert (project / "results" / "reproduction.html").is_file()
     assert (project / "results" / "paper_sinusoid--my_ctrl" / "runs.parquet").is_file()
+
+
+@pytest.mark.slow
+@QUICK_START
+def test_the_quick_starts_reproduction_links_every_campaign_report_and_shows_in_a_browser(quick_start, tmp_path):
+    """What `make run-campaign` leaves: results/reproduction.html links each paper campaign's
+    report, which links back, and a browser draws the claims table and the figures."""
+    from tests.support.browser import screenshot
+    from windquad_cosim.study.reproduction import CAMPAIGNS
+
+    results = quick_start[0] / "results"
+    page = (results / "reproduction.html").read_text()
+    for name in CAMPAIGNS:
+        assert f'<a href="{name}/report.html">' in page, name
+        assert '<a href="../reproduction.html">' in (results / name / "report.html").read_text(), name
+    png = screenshot(results / "reproduction.html", tmp_path / "reproduction.png")
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 100_000  # the claims table and figures
 
 
 def _parsed(code: str, cwd: Path) -> subprocess.CompletedProcess:

@@ -13,7 +13,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
+from tests.support.browser import screenshot
 from tests.support.signals import default_sigint
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.formats import read_table, sidecar
@@ -279,24 +279,6 @@ def test_the_analysis_notebook_runs_on_a_small_campaign(campaign, tmp_path):
 
 
 # ----------------------------------------------------------------------------- as a browser shows them
-
-def chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-def screenshot(page: Path, out: Path, height: int = 3000) -> bytes:
-    """A headless Chromium screenshot of a page; skips when Chromium is not installed."""
-    browser = chromium()
-    if browser is None:
-        pytest.skip("chromium is not installed (apt-get install chromium): no screenshot")
-    with tempfile.TemporaryDirectory() as profile:
-        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={profile}", f"--screenshot={out}", f"--window-size=1400,{height}",
-                        page.resolve().as_uri()], capture_output=True, timeout=120, check=False)
-    assert out.is_file(), f"chromium wrote no screenshot of {page}"
-    return out.read_bytes()
-
 
 @pytest.mark.slow
 def test_the_comparison_report_in_a_browser(campaign, tmp_path):

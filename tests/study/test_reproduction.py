@@ -111,34 +111,6 @@ def test_a_run_not_found_names_the_runs_table(tmp_path):
 
 
 @pytest.mark.slow
-def test_reproduction_html_in_a_browser_links_the_campaign_reports(results, tmp_path):
-    import shutil
-    import subprocess
-    import tempfile
-
-    from windquad_cosim.study.updates import update_report, update_reproduction
-
-    for name in CAMPAIGNS:
-        update_report(results / name)
-    _, html, _, _ = update_reproduction(results)
-    page = html.read_text()
-    for name in CAMPAIGNS:  # and each campaign report links back
-        assert f'<a href="{name}/report.html">' in page
-        assert '<a href="../reproduction.html">' in (results / name / "report.html").read_text()
-    browser = shutil.which("chromium") or shutil.which("chromium-browser")
-    if browser is None:
-        pytest.skip("chromium is not installed (apt-get install chromium): no screenshot")
-    out = tmp_path / "reproduction.png"
-    with tempfile.TemporaryDirectory() as profile:
-        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={profile}", f"--screenshot={out}", "--window-size=1400,3000",
-                        html.resolve().as_uri()], capture_output=True, timeout=120, check=False)
-    png = out.read_bytes()
-    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 100_000  # the claims table and figures
-
-
-@pytest.mark.slow
 def test_an_up_to_date_reproduction_says_the_same_claims_it_drew(results):
     from windquad_cosim.study.updates import update_reproduction
 
