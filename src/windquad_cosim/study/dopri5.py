@@ -30,6 +30,8 @@ A = ((),
 B5 = A[6] + (0.0,)  # the fifth-order weights (the last stage is FSAL: f at the new point)
 B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
 E = tuple(b - bs for b, bs in zip(B5, B4))  # y5 - y4 = h * sum E_i k_i
+A_MATRIX = np.array([list(row) + [0.0] * (7 - len(row)) for row in A])  # A as a 7 x 7 lower triangle
+E_ROW = np.array(E)
 
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 10.0
 MAX_STEPS = 2_000_000
@@ -68,9 +70,10 @@ def integrate(f: Rhs, t0: float, t1: float, y0, times: np.ndarray, rtol: float =
     y = np.array(y0, dtype=float)
     out = np.empty((times.size, y.size))
     t = float(t0)
-    k1 = np.asarray(f(t, y, *args), dtype=float)
+    k = np.empty((7, y.size))  # the stages' slopes; k[0] is f at the step's start (FSAL: the last k[6])
+    k[0] = f(t, y, *args)
     evaluations = 1
-    h = _first_step(f, t, y, k1, t1 - t0, rtol, atol, args)
+    h = _first_step(f, t, y, k[0].copy(), t1 - t0, rtol, atol, args)
     evaluations += 1
     targets = [float(x) for x in np.unique(np.append(times[times > t], t1)) if x <= t1]
     out[times == t] = y
@@ -79,14 +82,12 @@ def integrate(f: Rhs, t0: float, t1: float, y0, times: np.ndarray, rtol: float =
         while t < target:
             clamped = h >= target - t
             step = target - t if clamped else h
-            k = [k1]
             with np.errstate(all="ignore"):  # a step into an overflow is rejected below, not warned about
                 for i in range(1, 7):
-                    yi = y + step * sum(a * kj for a, kj in zip(A[i], k) if a)
-                    k.append(np.asarray(f(t + C[i] * step, yi, *args), dtype=float))
+                    yi = y + step * (A_MATRIX[i, :i] @ k[:i])
+                    k[i] = f(t + C[i] * step, yi, *args)
                 y_new = yi  # stage 7 is evaluated at the fifth-order solution (FSAL)
-                err = _norm(step * sum(e * kj for e, kj in zip(E, k) if e),
-                            atol + rtol * np.maximum(np.abs(y), np.abs(y_new)))
+                err = _norm(step * (E_ROW @ k), atol + rtol * np.maximum(np.abs(y), np.abs(y_new)))
             evaluations += 6
             if not math.isfinite(err):
                 err = math.inf
@@ -96,7 +97,8 @@ def integrate(f: Rhs, t0: float, t1: float, y0, times: np.ndarray, rtol: float =
                 raise IntegrationError(f"more than {MAX_STEPS:,} steps between t = {t0} and {t1}")
             if err <= 1.0:
                 t = target if clamped else t + step
-                y, k1 = y_new, k[6]
+                y = y_new
+                k[0] = k[6]
                 grown = step * min(FAC_MAX if not rejected_last else 1.0, max(FAC_MIN, factor))
                 h = max(h, grown) if clamped else grown  # a step cut short to land on a target says little
                 rejected_last = False

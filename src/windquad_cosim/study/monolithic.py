@@ -71,7 +71,8 @@ TWO_PI = 2.0 * math.pi
 IGNORED = frozenset({"controller.h_c", "controller.discretisation", "plant.h_int", "wind.h_turb", "wind.seed",
                      "wind.L_u", "wind.L_v", "wind.V_turb"})
 
-# Columns, in the order the standard recording lists them (and a few more).
+# Columns, in the order the standard recording lists them (and a few more): the signals
+# ClosedLoop evaluates, in its order.
 COLUMNS = ("plant.x", "plant.y", "plant.psi", "plant.r", "plant.vx", "plant.vy", "plant.v_a",
            "reference.x_d", "reference.y_d", "reference.vx_d", "reference.vy_d", "reference.ax_d", "reference.ay_d",
            "wind.wind_x", "wind.wind_y", "wind.static_x", "wind.static_y",
@@ -230,10 +231,9 @@ class ClosedLoop:
         va = va0 if self.T_v > 0.0 else _sat(v_q, self.v_max)
         return np.array([x, y, psi, r, va, self.w_hat0[0], self.w_hat0[1], psi_d, 0.0])
 
-    def evaluate(self, t: float, s, after: bool | None = None) -> dict[str, float]:
-        """Every signal at (t, s) and the state derivative under key 'rate'
-        (`after`: the side of t_change, as in wind())."""
-        x, y, psi, r, va_state, wh0, wh1, f, fd = (float(v) for v in s)
+    def _signals(self, t: float, s, after: bool | None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(the state derivative, every signal in COLUMNS' order) at (t, s)."""
+        x, y, psi, r, va_state, wh0, wh1, f, fd = s
         xd, yd, vxd, vyd, axd, ayd = self.reference(t)
         wx, wy = self.wind(t, after)
         ox, oy = self.static(t, after)
@@ -255,16 +255,17 @@ class ClosedLoop:
         vx, vy = va * c + wx, va * sn + wy
         dwh = (self.Lam[0] * S0, self.Lam[1] * S1) if self.adaptive else (0.0, 0.0)
         rate = (vx, vy, r, _sat(tau, self.tau_max_p) / self.I_z, dva, dwh[0], dwh[1], fd, fdd)
-        return {"plant.x": x, "plant.y": y, "plant.psi": psi, "plant.r": r, "plant.vx": vx, "plant.vy": vy,
-                "plant.v_a": va, "reference.x_d": xd, "reference.y_d": yd, "reference.vx_d": vxd,
-                "reference.vy_d": vyd, "reference.ax_d": axd, "reference.ay_d": ayd, "wind.wind_x": wx,
-                "wind.wind_y": wy, "wind.static_x": ox, "wind.static_y": oy, "controller.v_q": v_q,
-                "controller.tau_psi": tau, "controller.psi_d": psi_d,
-                "controller.w_hat_x": wh0, "controller.w_hat_y": wh1, "controller.s_x": S0, "controller.s_y": S1,
-                "rate": rate}
+        return rate, (x, y, psi, r, vx, vy, va, xd, yd, vxd, vyd, axd, ayd, wx, wy, ox, oy, v_q, tau, psi_d,
+                      wh0, wh1, S0, S1)
+
+    def evaluate(self, t: float, s, after: bool | None = None) -> dict[str, float]:
+        """Every signal at (t, s) and the state derivative under key 'rate'
+        (`after`: the side of t_change, as in wind())."""
+        rate, values = self._signals(t, [float(v) for v in s], after)
+        return {**dict(zip(COLUMNS, values)), "rate": rate}
 
     def rhs(self, t: float, s, after: bool | None = None) -> tuple[float, ...]:
-        return self.evaluate(t, s, after)["rate"]
+        return self._signals(t, s.tolist() if isinstance(s, np.ndarray) else s, after)[0]
 
 
 def simulate_reference(parameters: Mapping[str, Any] | None, stop_time: float, times: np.ndarray | None = None,
@@ -304,11 +305,9 @@ def simulate_reference(parameters: Mapping[str, Any] | None, stop_time: float, t
         segment, state = _integrate(loop.rhs, a, b, state, times[mask], method, rtol, atol, (after,))
         states[mask] = segment
 
-    rows = [loop.evaluate(t, s) for t, s in zip(times, states)]
-    data = {"time": times}
-    for name in COLUMNS:
-        data[name] = np.array([row[name] for row in rows])
-    return pd.DataFrame(data)
+    values = np.array([loop._signals(t, s, None)[1] for t, s in zip(times.tolist(), states.tolist())])
+    values = values.reshape(len(times), len(COLUMNS))
+    return pd.DataFrame({"time": times, **{name: values[:, i] for i, name in enumerate(COLUMNS)}})
 
 
 def _integrate(f, a: float, b: float, state: np.ndarray, times: np.ndarray, method: str, rtol: float, atol: float,

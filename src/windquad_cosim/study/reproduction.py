@@ -368,8 +368,9 @@ def _accuracy_blocks(results_dir: Path) -> list[Block]:
     blocks += [
         Para("The straight line with the wind change, co-simulated at communication steps from 40 ms to 0.5 ms "
              "(controller step linked), against `windquad_cosim.study.monolithic`: the same closed loop in continuous "
-             "time, solved to 1e-10 by an integrator of its own, no FMU. With the sample-and-hold controller (`controller.discretisation "
-             "= 0`, the earlier default) the maximum position difference falls as C x step, first order; the "
+             "time, solved to 1e-10 by an integrator of its own, no FMU. With the sample-and-hold controller "
+             "(`controller.discretisation = 0`, the earlier default) the maximum position difference falls as "
+             "C x step, first order; the "
              "mid-step controller (`discretisation = 1`, docs/model.md section 4, the default) is second order under "
              f"the default master (Gauss-Seidel, zoh; C in m/s2 then): at 10 ms {default:.2g} m at most, against "
              "the metres the claims measure. Results: `step_size_study/accuracy.md`."),
