@@ -110,3 +110,24 @@ def test_a_real_cluster_gives_the_local_runs_and_loses_none_to_a_killed_worker(t
     assert (table.status == "completed").sum() >= 1
     journal = {p.stem for p in (result.directory / "runs").glob("*.json")}
     assert journal == {r.run_id for r in exp.runs}
+
+
+@pytest.mark.slow
+def test_a_local_cluster_beside_another_on_the_default_port_says_nothing_of_ports(tmp_path, built_fmus):
+    """Dask's scheduler serves HTTP on 8787 by default and warns when it is taken (another
+    campaign's cluster, the user's own dashboard): the campaign's cluster takes a free port."""
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:
+        pass  # taken already: the case itself
+    try:
+        proc = subprocess.run([str(BIN / "windquad"), "run-campaign", str(experiment(tmp_path, 2, 0.5)),
+                               "--executor", "dask", "--workers", "1", "--out-dir", str(tmp_path / "out")],
+                              capture_output=True, text=True, timeout=240)
+    finally:
+        holder.close()
+    assert proc.returncode == 0, proc.stderr
+    assert "already in use" not in proc.stderr and "Warning" not in proc.stderr, proc.stderr
+    assert len(runs(tmp_path / "out" / "onc")) == 2

@@ -147,10 +147,11 @@ def _timed(command: list[str]) -> tuple[float, str]:
 
 
 def scheduler(tasks: int = 2000) -> str:
-    from distributed import Client, LocalCluster, wait
+    from distributed import Client, wait
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+    from ..campaign.executors import local_cluster
+
+    with local_cluster(2) as cluster, Client(cluster) as client:
         best = float("inf")
         for _ in range(3):
             t0 = time.perf_counter()

@@ -162,7 +162,7 @@ class DaskExecutor:
         """Connected to --scheduler, or to a LocalCluster of --workers processes made for the campaign."""
         try:
             import dask
-            from distributed import Client, LocalCluster
+            from distributed import Client
         except ImportError as exc:
             raise CampaignError(f"--executor dask needs Dask: `make extra-dask` in the repository, "
                                 f"or pip install 'windquad-cosim[dask]' ({exc})") from None
@@ -181,8 +181,7 @@ class DaskExecutor:
             # Ctrl-C goes to the whole process group: the workers ignore it (started with SIGINT ignored, so
             # neither Python nor asyncio installs a handler there) and this process alone stops them, once
             with _sigint_ignored():
-                cluster = LocalCluster(n_workers=max(1, options.workers), threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                cluster = local_cluster(max(1, options.workers))
             client = Client(cluster)
             client.run(_quiet_cancellations)  # our workers: a run cancelled by Ctrl-C is not a warning
             return made(client, cluster)
@@ -210,11 +209,15 @@ class DaskExecutor:
                 yield result
 
     def close(self) -> None:
-        """Close the client and the cluster; what Dask logs about the runs it cancels is noise then."""
+        """Close the client and the cluster; what Dask logs about the runs it cancels is noise then,
+        and so is a worker of our own cluster whose heartbeat finds the scheduler gone."""
         quiet = logging.getLogger("distributed")
         level = quiet.level
-        quiet.setLevel(logging.ERROR)
+        quiet.setLevel(logging.ERROR if self.cluster is None else logging.CRITICAL)
         try:
+            if self.cluster is not None:
+                with contextlib.suppress(Exception):  # a worker that does not answer is closed all the same
+                    self.client.run(_quiet_shutdown, wait=True)
             self.client.close()
             if self.cluster is not None:
                 self.cluster.close()
@@ -222,8 +225,23 @@ class DaskExecutor:
             quiet.setLevel(level)
 
 
+def local_cluster(workers: int):
+    """A LocalCluster of `workers` processes, one thread each, without a dashboard. Its scheduler's
+    HTTP server (health checks) takes a free port: on the default 8787 a second cluster on the
+    machine (another campaign's, a user's own) would print a warning about the port."""
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                        scheduler_kwargs={"dashboard": False})
+
+
 def _quiet_cancellations() -> None:
     logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
+
+
+def _quiet_shutdown() -> None:
+    """In a worker of a cluster the campaign closes: the scheduler's going is no error."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 @contextlib.contextmanager
