@@ -11,12 +11,21 @@ from windquad_cosim.study import student_t
 scipy = pytest.importorskip("scipy", reason="scipy is in the dev extra; these compare with it")
 
 
-@pytest.mark.parametrize("df", [1, 2, 3, 4, 5, 9, 19, 29, 99, 1000, 2.5])
+@pytest.mark.parametrize("df", [1, 2, 3, 4, 5, 9, 19, 29, 99, 1000, 2.5, 0.3])
 def test_the_quantile_is_scipys(df):
     from scipy.stats import t
 
     for p in (0.5, 0.6, 0.9, 0.95, 0.975, 0.995, 0.9999, 0.025, 1e-5):
         assert student_t.quantile(p, df) == pytest.approx(t.ppf(p, df), rel=1e-12, abs=1e-13)
+
+
+@pytest.mark.parametrize("df", [5e4, 2e5, 1e7, 1e12])
+def test_the_quantile_keeps_its_digits_at_many_degrees_of_freedom(df):
+    """There log B(df/2, 1/2) cancels: the expansion about the normal quantile takes over."""
+    from scipy.stats import t
+
+    for p in (0.6, 0.975, 0.999999, 1e-9):
+        assert student_t.quantile(p, df) == pytest.approx(t.ppf(p, df), rel=1e-10)
 
 
 def test_the_incomplete_beta_function_is_scipys():
