@@ -132,3 +132,22 @@ def test_following_the_templates_note_on_optional_outputs_gives_a_controller_wit
     rows, report = _campaign(tmp_path / "out", controller_setting(source))
     assert all(math.isnan(rows[0][m]) for m in ESTIMATES)
     assert "no controller.w_hat_x, controller.w_hat_y recorded" in rows[0]["notes"]
+
+
+@pytest.mark.slow
+def test_a_controller_without_tau_max_has_its_saturation_counted_against_the_plants_and_said(tmp_path):
+    """saturation_fraction counts |tau_psi| at the controller's tau_max; a controller without one
+    (the template with its limit written into the law) is measured against the plant's actuator
+    limit, plant.tau_max, and the run's notes say so."""
+    text = (python_fmus_dir() / "controller_py.py").read_text()
+    assert '    ("tau_max", 50.0, "N.m", "Yaw torque saturation"),\n' in text and "self.tau_max" in text
+    source = tmp_path / "src" / "own_limit.py"
+    source.parent.mkdir()
+    source.write_text(text.replace('    ("tau_max", 50.0, "N.m", "Yaw torque saturation"),\n', "")
+                      .replace("self.tau_max", "3.0"))
+    rows, _ = _campaign(tmp_path / "out", controller_setting(source))
+    assert "the controller has no tau_max: saturation_fraction counts against plant.tau_max = 50 N.m" \
+        in rows[0]["notes"]
+    assert rows[0]["saturation_fraction"] == 0.0  # |tau_psi| <= 3 N.m never reaches the plant's 50
+    stock, _ = _campaign(tmp_path / "stock", controller_setting(python_fmus_dir() / "controller_py.py"))
+    assert "tau_max" not in stock[0]["notes"]

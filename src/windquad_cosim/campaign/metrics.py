@@ -166,12 +166,15 @@ ESTIMATE_NAMES = tuple(m.name for m in ESTIMATE_METRICS)
 METRIC_BY_NAME = {m.name: m for m in METRICS + ESTIMATE_METRICS}
 
 
+DEFAULT_TAU_MAX = 50.0  # N.m: the saturation level when neither the controller nor the plant has a tau_max
+
+
 @dataclass
 class MetricSettings:
     transient: float = 5.0       # s: "_ss" metrics and the wind-estimate RMS skip this start
     settle_tol: float = 0.2      # m: position error band for the settling time
     t_change: float | None = None  # s: the static wind's change; None: the run's wind.t_change
-    tau_max: float | None = None   # N.m: saturation level; None: the run's controller.tau_max
+    tau_max: float | None = None   # N.m: saturation level; None: the run's controller.tau_max (else plant.tau_max)
     extra: list[str] = field(default_factory=list)  # generic metrics "f(comp.var[, t0[, t1]])" (extra_metrics.py)
 
 
@@ -240,7 +243,7 @@ def compute_metrics(df: Series, settings: MetricSettings | None = None) -> dict[
     span = t[-1] - t[0]
     if tau is not None:
         out["rms_tau_psi"] = _rms(tau)
-        tau_max = 50.0 if settings.tau_max is None else settings.tau_max
+        tau_max = DEFAULT_TAU_MAX if settings.tau_max is None else settings.tau_max
         out["saturation_fraction"] = float(np.mean(np.abs(tau) >= tau_max * (1 - 1e-9)))
         out["tau_total_variation_rate"] = float(np.abs(np.diff(tau)).sum() / span) if span > 0 else math.nan
     if vq is not None:
@@ -391,7 +394,7 @@ def metrics_markdown() -> str:
              "settle_tol": "m: the position-error band of `settling_time`",
              "t_change": "s: the time of the static wind's change (default: the run's wind.t_change)",
              "tau_max": "N.m: the saturation level of `saturation_fraction` (default: the run's "
-                        "controller.tau_max)",
+                        "controller.tau_max; for a controller without one the plant's, said in `notes`)",
              "extra": "generic metrics of any recorded variable, `f(comp.var[, t0[, t1]])` (below)"}
     lines = [
         "# Metrics",

@@ -14,6 +14,7 @@ Where the run runs, and what happens when its process dies, is the supervisor's
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,7 @@ from ..master.fmi import InstancePool, unpack
 from ..master.system import CheckReport, check_report, parse_system
 from .extra_metrics import extra_metrics
 from .metric_record import metrics_spec
-from .metrics import MetricSettings, compute_metrics, estimate_metrics, metric_notes
+from .metrics import DEFAULT_TAU_MAX, MetricSettings, compute_metrics, estimate_metrics, metric_notes
 from .results_io import SERIES_OPTIONS, file_sha256, series_footer, write_parquet_atomic
 
 
@@ -48,10 +49,19 @@ def run_metrics(series: pa.Table, metric_settings: dict) -> dict:
     values = read_provenance(series.schema).get("values") or {}
     if settings.t_change is None:
         settings.t_change = _value(values, "wind.t_change", 20.0)
+    basis = ""  # what saturation_fraction counts against when the controller has no tau_max of its own
     if settings.tau_max is None:
-        settings.tau_max = _value(values, "controller.tau_max", 50.0)
+        settings.tau_max = _value(values, "controller.tau_max", math.nan)
+        if math.isnan(settings.tau_max):  # the plant saturates the torque too: its limit is the actuator's
+            settings.tau_max = _value(values, "plant.tau_max", DEFAULT_TAU_MAX)
+            where = "plant.tau_max" if "plant.tau_max" in values else "the default"
+            basis = (f"the controller has no tau_max: saturation_fraction counts against {where} = "
+                     f"{settings.tau_max:g} N.m ([metrics] tau_max sets it)")
     metrics = compute_metrics(series, settings)
-    return {**metrics, **extra_metrics(series, settings.extra), "notes": metric_notes(series, metrics, settings),
+    notes = metric_notes(series, metrics, settings)
+    if basis and not math.isnan(metrics.get("saturation_fraction", math.nan)):
+        notes = "; ".join(n for n in (notes, basis) if n)
+    return {**metrics, **extra_metrics(series, settings.extra), "notes": notes,
             "metric_settings": dict(metric_settings)}
 
 

@@ -92,7 +92,8 @@ BOOKKEEPING_FIELDS = {
                   "not native: the journal's loop_reason)"),
     "notes": ("-", "why the metrics that are NaN are NaN: a column the run did not record (an output its "
                    "controller does not have), a wind estimate constant over the whole run (counted as no "
-                   "estimate), or a settling that never happened"),
+                   "estimate), or a settling that never happened; and, for a controller without a tau_max, which "
+                   "tau_max saturation_fraction counts against"),
     "overrides": ("-", "the command line's --set values of the invocation that ran the run, as JSON"),
 }
 FMU_FIELDS = {"fmu": "the component's FMU file (relative to the project when inside it)",
