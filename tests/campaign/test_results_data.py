@@ -25,6 +25,9 @@ from windquad_cosim.master.execution.provenance import read_provenance
 from windquad_cosim.master.system.description import parse_system
 from windquad_cosim.paths import project_root
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 EXPERIMENTS = project_root() / "experiments"
 
 SMALL = f"""extends = "{EXPERIMENTS / 'straight_line.toml'}"

@@ -24,6 +24,9 @@ from windquad_cosim.cli.main import main
 from windquad_cosim.fmubuild.build import build_fmu
 from windquad_cosim.paths import project_root
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 REPO = project_root()
 LINE = REPO / "experiments" / "straight_line.toml"
 

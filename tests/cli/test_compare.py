@@ -15,6 +15,9 @@ from windquad_cosim.cli.format import number
 from windquad_cosim.cli.main import main
 from windquad_cosim.paths import project_root
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 STRAIGHT = project_root() / "experiments" / "straight_line.toml"
 
 

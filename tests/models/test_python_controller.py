@@ -30,6 +30,9 @@ from windquad_cosim.master.fmi.component import InstancePool
 from windquad_cosim.master.system.description import load_system
 from windquad_cosim.paths import built_fmu, fmu_build_dir, models_dir, project_root
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 REPO_ROOT = project_root()
 TEMPLATE = python_fmus_dir() / "controller_py.py"
 STRAIGHT_LINE = REPO_ROOT / "experiments" / "straight_line.toml"

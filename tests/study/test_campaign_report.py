@@ -23,6 +23,9 @@ from windquad_cosim.study.report import write_report
 from windquad_cosim.study.selection import representative
 from windquad_cosim.study.units import column_codes, column_units, value_name
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 EXPERIMENTS = project_root() / "experiments"
 # a user's grid, named like a reproduction campaign: two keys, the wind a pair, K_s_y linked to K_s_x
 GRID = f'''extends = "{EXPERIMENTS / "straight_line.toml"}"

@@ -14,6 +14,9 @@ from windquad_cosim.paths import project_root
 from windquad_cosim.study.reproduction import CAMPAIGNS, Results, write_reproduction
 from windquad_cosim.study.verdicts import NOT, PARTLY, REPRODUCED
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 REPO_ROOT = project_root()
 
 
@@ -54,8 +57,14 @@ def test_the_step_size_study_joins_the_reproduction(results, tmp_path):
 
 
 @pytest.mark.slow
-def test_claims_table_from_the_campaigns(results):
-    md, html, items = write_reproduction(results)
+def test_claims_table_from_the_campaigns_and_an_up_to_date_reproduction_says_the_same_claims(results):
+    from windquad_cosim.study.updates import update_reproduction
+
+    md, html, items, drawn = update_reproduction(results, force=True)  # write_reproduction, and its stamp
+    assert drawn
+    _, _, again, drawn_again = update_reproduction(results)
+    assert not drawn_again  # nothing changed: the claims it drew, not drawn again
+    assert [(c.number, c.verdict, c.measured) for c in again] == [(c.number, c.verdict, c.measured) for c in items]
     assert [c.number for c in items] == [*range(1, 10), 11]  # no full-vehicle results here: no claim 10
     assert all(c.verdict in (REPRODUCED, PARTLY, NOT) and c.measured and c.reason and c.window for c in items)
     text = md.read_text()
@@ -108,14 +117,3 @@ def test_a_run_not_found_names_the_runs_table(tmp_path):
         r.run("paper_sign_vs_tanh", controller__phi=0.0)
     with pytest.raises(StudyError, match=r"paper_sinusoid/runs\.parquet: no column wind\.a_x"):
         r.run("paper_sinusoid", wind__a_x=1.0)
-
-
-@pytest.mark.slow
-def test_an_up_to_date_reproduction_says_the_same_claims_it_drew(results):
-    from windquad_cosim.study.updates import update_reproduction
-
-    _, _, drawn_items, _ = update_reproduction(results, force=True)
-    _, _, again, drawn = update_reproduction(results)
-    assert not drawn
-    assert [(c.number, c.verdict, c.measured) for c in again] == [(c.number, c.verdict, c.measured)
-                                                                  for c in drawn_items]

@@ -18,6 +18,9 @@ from windquad_cosim.paths import project_root
 from windquad_cosim.study.document import Heading, Image, Table
 from windquad_cosim.study.vehicle_controllers import CAMPAIGN, CONDITIONS, comparison_blocks, comparison_table
 
+# its tests share module fixtures that run campaigns: one xdist worker runs them all, so they run once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 COMPARISON = project_root() / "experiments" / f"{CAMPAIGN}.toml"
 STEMS = ["controller", "controller_nominal", "controller_pid", "controller_dob", "controller_py"]
 VEHICLE = {"I_z": 7.03e-3, "tau_max": 0.12, "eps": 0.35}   # systems/windquad_6dof.toml
