@@ -115,13 +115,18 @@ run-campaign: fmus ## run the paper reproduction and full-vehicle campaigns and 
 	@echo "== $(words $(RUN_ALL)) campaigns (about 2 minutes on two cores the first time; a line per campaign) =="
 	@$(WQ) run-campaign $(RUN_ALL:%=experiments/%.toml) --no-report
 	@echo "== the reports of $(words $(REPORTED)) campaigns (up to a minute when they are drawn again) =="
-	@for c in $(REPORTED); do $(WQ) report results/$$c || exit 1; done
+	@$(MAKE) --no-print-directory -j $(REPORT_JOBS) $(REPORTED:%=report-%)
 	@echo "== the accuracy study and the reproduction =="
 	@$(WQ) accuracy results/step_size_study
 	@echo "== the controller benchmark, short form (every controller over the paper's scenarios, 3 seeds) =="
 	@$(WQ) benchmark experiments/controller_benchmark.toml --short
 	@$(WQ) reproduce results
 	@echo "open results/reproduction.html"
+
+# one campaign's report (make run-campaign draws REPORT_JOBS of them at a time: each is a process of its own)
+REPORT_JOBS ?= 2
+report-%: fmus
+	@$(WQ) report results/$*
 
 notebook: venv extra-notebook ## run examples/analysis.ipynb on results/controller_comparison into results/analysis.ipynb
 	@echo "running examples/analysis.ipynb on results/controller_comparison"
