@@ -125,7 +125,7 @@ run-campaign: fmus ## run the paper reproduction and full-vehicle campaigns and 
 
 # one campaign's report (make run-campaign draws REPORT_JOBS of them at a time: each is a process of its own)
 REPORT_JOBS ?= 2
-report-%: fmus
+report-%: venv
 	@$(WQ) report results/$*
 
 notebook: venv extra-notebook ## run examples/analysis.ipynb on results/controller_comparison into results/analysis.ipynb

@@ -72,3 +72,10 @@ def test_an_unknown_method_without_scipy_names_the_built_in_one(monkeypatch):
     monkeypatch.setitem(sys.modules, "scipy.integrate", None)  # as when scipy is not installed
     with pytest.raises(MonolithicError, match="built-in method is 'dopri5'"):
         simulate_reference({}, 1.0, np.linspace(0, 1, 3), method="LSODA")
+
+
+@pytest.mark.parametrize("t0, t1, times", [(0.0, 1.0, [0.5, 1.5]), (0.0, 1.0, [-0.1]), (1.0, 1.0, [1.0]),
+                                           (0.0, 1.0, [[0.5]])])
+def test_times_outside_the_span_or_an_empty_span_are_refused(t0, t1, times):
+    with pytest.raises(ValueError, match=r"t1 > t0 and 1-D times inside \[t0, t1\]"):
+        integrate(lambda t, y: (-y[0],), t0, t1, [1.0], np.array(times))

@@ -51,10 +51,11 @@ def run_metrics(series: pa.Table, metric_settings: dict) -> dict:
         settings.t_change = _value(values, "wind.t_change", 20.0)
     basis = ""  # what saturation_fraction counts against when the controller has no tau_max of its own
     if settings.tau_max is None:
-        settings.tau_max = _value(values, "controller.tau_max", math.nan)
-        if math.isnan(settings.tau_max):  # the plant saturates the torque too: its limit is the actuator's
-            settings.tau_max = _value(values, "plant.tau_max", DEFAULT_TAU_MAX)
-            where = "plant.tau_max" if "plant.tau_max" in values else "the default"
+        # the controller's limit; else the plant's, which saturates the torque too (the actuator's limit)
+        where, settings.tau_max = next(((k, v) for k in ("controller.tau_max", "plant.tau_max")
+                                        if not math.isnan(v := _value(values, k, math.nan))),
+                                       ("the default", DEFAULT_TAU_MAX))
+        if where != "controller.tau_max":
             basis = (f"the controller has no tau_max: saturation_fraction counts against {where} = "
                      f"{settings.tau_max:g} N.m ([metrics] tau_max sets it)")
     metrics = compute_metrics(series, settings)

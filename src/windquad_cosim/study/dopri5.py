@@ -67,6 +67,9 @@ def integrate(f: Rhs, t0: float, t1: float, y0, times: np.ndarray, rtol: float =
     Returns (the states at `times`, a non-decreasing array inside [t0, t1], one row
     each; the state at t1; the number of right-hand-side evaluations)."""
     times = np.asarray(times, dtype=float)
+    if not t1 > t0 or times.ndim != 1 or (times.size and not (times.min() >= t0 and times.max() <= t1)):
+        raise ValueError(f"integrate needs t1 > t0 and 1-D times inside [t0, t1]: t0 = {t0}, t1 = {t1}, "
+                         f"times in [{times.min() if times.size else None}, {times.max() if times.size else None}]")
     y = np.array(y0, dtype=float)
     out = np.empty((times.size, y.size))
     t = float(t0)

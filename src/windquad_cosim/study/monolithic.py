@@ -232,7 +232,8 @@ class ClosedLoop:
         return np.array([x, y, psi, r, va, self.w_hat0[0], self.w_hat0[1], psi_d, 0.0])
 
     def _signals(self, t: float, s, after: bool | None) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """(the state derivative, every signal in COLUMNS' order) at (t, s)."""
+        """(the state derivative, every signal in COLUMNS' order) at (t, s), s a sequence of floats
+        (`after`: the side of t_change, as in wind())."""
         x, y, psi, r, va_state, wh0, wh1, f, fd = s
         xd, yd, vxd, vyd, axd, ayd = self.reference(t)
         wx, wy = self.wind(t, after)
@@ -257,12 +258,6 @@ class ClosedLoop:
         rate = (vx, vy, r, _sat(tau, self.tau_max_p) / self.I_z, dva, dwh[0], dwh[1], fd, fdd)
         return rate, (x, y, psi, r, vx, vy, va, xd, yd, vxd, vyd, axd, ayd, wx, wy, ox, oy, v_q, tau, psi_d,
                       wh0, wh1, S0, S1)
-
-    def evaluate(self, t: float, s, after: bool | None = None) -> dict[str, float]:
-        """Every signal at (t, s) and the state derivative under key 'rate'
-        (`after`: the side of t_change, as in wind())."""
-        rate, values = self._signals(t, [float(v) for v in s], after)
-        return {**dict(zip(COLUMNS, values)), "rate": rate}
 
     def rhs(self, t: float, s, after: bool | None = None) -> tuple[float, ...]:
         return self._signals(t, s.tolist() if isinstance(s, np.ndarray) else s, after)[0]
