@@ -125,7 +125,9 @@ def analyse(results_dir: Path | str, metrics: list[str] | None = None, seed: int
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a constant metric: 0/0 gives NaN indices, said below
             if design["method"] == "saltelli":
-                res = sobol.analyze(prob, y, calc_second_order=second, seed=seed)
+                # a Generator, not the int: SALib's sobol seeds only when `if seed:` holds, so 0 (our
+                # default) would draw its bootstrap from numpy's global state, a new interval each call
+                res = sobol.analyze(prob, y, calc_second_order=second, seed=np.random.default_rng(seed))
             else:
                 res = morris.analyze(prob, X, y, num_levels=levels, seed=seed)
         if float(np.var(y)) == 0.0:

@@ -2,12 +2,56 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
 
-from .format import table
+from .format import number, table
 from .options import ResultsDir
+from .verbosity import NORMAL, QUIET, VERBOSE, level, say
+
+TOP = 3  # parameters per metric in the summary: a screening reads the few that matter
+
+
+def _ranked(rows: list[dict], key: str) -> dict[str, list[dict]]:
+    """Each metric's single-parameter rows, the largest `key` first (NaN last)."""
+    out: dict[str, list[dict]] = {}
+    for r in rows:
+        if r.get("parameter_2") is None:
+            out.setdefault(r["metric"], []).append(r)
+    for group in out.values():
+        group.sort(key=lambda r: (math.isnan(r[key]), -r[key] if not math.isnan(r[key]) else 0.0))
+    return out
+
+
+def _with_conf(row: dict, name: str) -> str:
+    conf = row.get(f"{name}_conf")
+    text = number(row[name])
+    return text if conf is None or math.isnan(conf) else f"{text} +- {number(conf)}"
+
+
+def summary(rows: list[dict]) -> str:
+    """Per metric the TOP parameters by total index ST (saltelli) or mu* (morris), with their
+    95 % half-widths: what the console shows; sensitivity.parquet and -v have every index."""
+    saltelli = any("ST" in r for r in rows)
+    key = "ST" if saltelli else "mu_star"
+    lines = []
+    for metric, group in _ranked(rows, key).items():
+        shown = [{"metric": metric if i == 0 else "", "parameter": r["parameter"],
+                  **({"S1": _with_conf(r, "S1"), "ST": _with_conf(r, "ST")} if saltelli else
+                     {"mu_star": _with_conf(r, "mu_star"), "sigma": number(r["sigma"])})}
+                 for i, r in enumerate(group[:TOP])]
+        lines.append(shown)
+    columns = ["metric", "parameter", *(("S1", "ST") if saltelli else ("mu_star", "sigma"))]
+    out = table([r for group in lines for r in group], columns)
+    hidden = sum(max(0, len(g) - TOP) for g in _ranked(rows, key).values())
+    pairs = sum(r.get("parameter_2") is not None for r in rows)
+    rest = [f"{hidden} less influential parameter rows"] if hidden else []
+    rest += [f"{pairs} pair (S2) rows"] if pairs else []
+    if rest:
+        out += f"\n({' and '.join(rest)} not shown: -v prints every index)"
+    return out
 
 
 @click.command()
@@ -24,7 +68,8 @@ def sensitivity(results_dir: Path, metrics: tuple[str, ...], seed: int, no_repor
     "saltelli" (first-order S1 and total ST Sobol' indices, and S2 with
     second_order) or "morris" (mu, mu_star, sigma), estimated by SALib with 95 %
     confidence intervals. Writes RESULTS_DIR/sensitivity.parquet and the report's
-    Sensitivity section (docs/sensitivity.md).
+    Sensitivity section (docs/sensitivity.md). Prints, per metric, the three
+    most influential parameters (by ST, or mu_star); -v prints every index.
 
     \b
     Example:
@@ -34,13 +79,15 @@ def sensitivity(results_dir: Path, metrics: tuple[str, ...], seed: int, no_repor
 
     result, notes = analyse(results_dir, list(metrics) or None, seed)
     rows = [{k: v for k, v in r.items() if v is not None} for r in result.to_pylist()]
-    columns = [c for c in result.column_names if c not in ("method",)]
-    click.echo(table(rows, columns))
+    if level() >= VERBOSE:
+        say(table(rows, [c for c in result.column_names if c not in ("method",)]))
+    elif rows:
+        say(summary(rows))
     for note in notes:
-        click.echo(f"note: {note}")
-    click.echo(f"wrote {results_dir / SENSITIVITY_FILE}")
+        say(f"note: {note}", at=NORMAL)
+    say(f"wrote {results_dir / SENSITIVITY_FILE}", at=QUIET)
     if not no_report:
         from ..study.updates import update_report
 
         md, html, _ = update_report(results_dir, force=True)
-        click.echo(f"report: {md} and {html}")
+        say(f"report: {md} and {html}", at=QUIET)
