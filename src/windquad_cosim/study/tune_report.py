@@ -56,21 +56,35 @@ def _history(trials: list, summary: dict) -> Figure:
     return fig
 
 
-def _importances(study, summary: dict) -> tuple[Figure | None, list[str]]:
-    """Optuna's fANOVA importances of the parameters, per objective."""
+def importances(study, objectives: list[str]) -> tuple[dict[str, dict[str, float]], list[str]]:
+    """Optuna's PED-ANOVA importances of the parameters, per objective, and notes on the objectives
+    they could not be computed for. Named, not Optuna's default: that was fANOVA before Optuna 5,
+    which needs scikit-learn (not installed) and fits an unseeded random forest; PED-ANOVA needs
+    nothing more and gives the same numbers for the same study."""
     import optuna
 
-    objectives = summary["objectives"]
     found: dict[str, dict[str, float]] = {}
     notes = []
     for i, metric in enumerate(objectives):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                found[metric] = optuna.importance.get_param_importances(
-                    study, target=(lambda t, i=i: t.values[i]) if len(objectives) > 1 else None)
-        except (RuntimeError, ValueError) as exc:
+                imp = optuna.importance.get_param_importances(
+                    study, evaluator=optuna.importance.PedAnovaImportanceEvaluator(),
+                    target=(lambda t, i=i: t.values[i]) if len(objectives) > 1 else None)
+        except (RuntimeError, ValueError, ImportError) as exc:
             notes.append(f"importances of {metric}: not computed ({exc})")
+            continue
+        if imp:
+            found[metric] = imp
+        else:  # no completed trial, or no parameter varied: an empty panel would say nothing
+            notes.append(f"importances of {metric}: not computed (no completed trial varies a parameter)")
+    return found, notes
+
+
+def _importances(study, summary: dict) -> tuple[Figure | None, list[str]]:
+    """The importances as bars, one panel per objective."""
+    found, notes = importances(study, summary["objectives"])
     if not found:
         return None, notes
     fig = Figure(figsize=(6.4, 1.0 + 0.45 * len(summary["parameters"]) * len(found)), dpi=DPI, layout="constrained")
@@ -78,7 +92,7 @@ def _importances(study, summary: dict) -> tuple[Figure | None, list[str]]:
     for ax, (metric, imp) in zip(axes, found.items()):
         names = list(imp)[::-1]
         ax.barh(names, [imp[n] for n in names], color="tab:purple")
-        ax.set_xlabel(f"importance for {metric} (Optuna, fANOVA; sums to 1)")
+        ax.set_xlabel(f"importance for {metric} (Optuna, PED-ANOVA; sums to 1)")
         ax.grid(axis="x", alpha=0.3)
     return fig, notes
 
