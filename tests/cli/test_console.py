@@ -95,3 +95,19 @@ def test_every_command_takes_q_and_v():
         assert {"-q", "--quiet", "-v", "--verbose"} <= opts, name
         if any(o == "--out" for o in opts):
             assert "-o" in opts, f"{name}: --out without -o"
+
+
+@pytest.mark.parametrize("method, samples", [("sobol", 3), ("saltelli", 6)])
+def test_a_sample_count_that_is_no_power_of_two_prints_no_library_warning(tmp_path, built_fmus, method, samples):
+    """scipy's and SALib's notes on the balance of a Sobol' sequence are the docs' to say; the
+    console printed scipy's with its source line."""
+    from tests.support.cli_run import windquad as process
+
+    pytest.importorskip("scipy", reason="sobol designs need scipy (the tune extra; the dev venv has it)")
+    path = tmp_path / "s.toml"
+    path.write_text(f'extends = "{LINE}"\n[campaign]\nname = "s"\n[design]\nmethod = "{method}"\n'
+                    f'samples = {samples}\n[design.ranges]\n"controller.K_p_x" = [0.5, 2.0]\n'
+                    '"controller.K_s_x" = [0.5, 2.0]\n')
+    out = process("run-campaign", path, "-o", tmp_path / "res", "--dry-run")
+    assert out.returncode == 0, out.stderr
+    assert out.stderr == "" and "Warning" not in out.stdout

@@ -28,6 +28,7 @@ import itertools
 import json
 import math
 import re
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,7 +253,9 @@ def _samples(method: str, ranges: dict[str, list], n: int, seed: int, problems: 
     else:
         from scipy.stats import qmc
 
-        unit = qmc.Sobol(d=d, scramble=True, seed=seed).random(n)  # n not a power of 2 loses balance; scipy warns
+        with warnings.catch_warnings():  # scipy's note on n not a power of 2 (balance): docs/guide.md says it,
+            warnings.simplefilter("ignore", UserWarning)  # the console need not print its source line
+            unit = qmc.Sobol(d=d, scramble=True, seed=seed).random(n)
     # qmc.scale's arithmetic: sample * (upper - lower) + lower
     points = unit * (np.array(highs) - np.array(lows)) + np.array(lows) if d else unit
     return [dict(zip(keys, p)) for p in points.tolist()]
