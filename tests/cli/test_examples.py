@@ -139,6 +139,10 @@ def _run(where: str, kind: str, code: str, project: Path, env: dict) -> subproce
     return subprocess.run(["bash", "-c", code], cwd=project, env=env, capture_output=True, text=True)
 
 
+# what Python prints for a warning (`file.py:12: UserWarning: ...`) or an exception
+NOISE = re.compile(r"\b[A-Z]\w*Warning: |^Traceback \(most recent call last\)")
+
+
 # The reader's checkout after the quick start and every example, shared by the tests below: one
 # xdist worker runs them all (make's --dist loadgroup), so the examples run once per suite.
 QUICK_START = pytest.mark.xdist_group("quick_start")
@@ -146,8 +150,8 @@ QUICK_START = pytest.mark.xdist_group("quick_start")
 
 @pytest.fixture(scope="module")
 def quick_start(tmp_path_factory, built_fmus) -> tuple[Path, list[str]]:
-    """(the scratch project, the examples that failed), every example run in reading order. A
-    command printed twice (a --help repeating a page) runs once: the same text in the same
+    """(the scratch project, the examples that failed or printed a warning or a traceback), every
+    example run in reading order. A command printed twice (a --help repeating a page) runs once: the same text in the same
     checkout, the second time only slower. Copying and editing the template run each time."""
     project = _scratch(tmp_path_factory.mktemp("examples"))
     env = {**os.environ, "WINDQUAD_PROJECT": str(project), "PATH": f"{project / '.venv' / 'bin'}:{os.environ['PATH']}",
@@ -161,8 +165,11 @@ def quick_start(tmp_path_factory, built_fmus) -> tuple[Path, list[str]]:
             continue
         seen.add(key)
         proc = _run(where, kind, code, project, env)
+        noise = [line for line in (proc.stderr or "").splitlines() if NOISE.search(line)]
         if proc.returncode != 0:
             failed.append(f"{where}: {code}\n  exit {proc.returncode}: {(proc.stderr or proc.stdout)[-600:]}")
+        elif noise:  # a quiet console: a library's warning or a traceback is not for the reader
+            failed.append(f"{where}: {code}\n  printed: {noise[0][:300]}")
     return project, failed
 
 
