@@ -151,8 +151,8 @@ QUICK_START = pytest.mark.xdist_group("quick_start")
 @pytest.fixture(scope="module")
 def quick_start(tmp_path_factory, built_fmus) -> tuple[Path, list[str]]:
     """(the scratch project, the examples that failed or printed a warning or a traceback), every
-    example run in reading order. A command printed twice (a --help repeating a page) runs once: the same text in the same
-    checkout, the second time only slower. Copying and editing the template run each time."""
+    example run in reading order. A command printed twice (a --help repeating a page) runs once:
+    the same text in the same checkout, the second time only slower. Copying and editing the template run each time."""
     project = _scratch(tmp_path_factory.mktemp("examples"))
     env = {**os.environ, "WINDQUAD_PROJECT": str(project), "PATH": f"{project / '.venv' / 'bin'}:{os.environ['PATH']}",
            "EDITOR": "true", "MAKEFLAGS": ""}
