@@ -362,6 +362,9 @@ class _Reader:
             self.unsupported(f"ssc:{kind}", where)
             return None
         entries = [f"{e.get('source')}={e.get('target')}" for e in element.findall("ssc:MapEntry", NS)]
+        if kind == "BooleanMappingTransformation":  # xs:boolean: 1 and 0 are true and false too
+            words = {"1": "true", "0": "false"}
+            entries = ["=".join(words.get(v.strip(), v.strip()) for v in e.split("=", 1)) for e in entries]
         if any(" " in e for e in entries):
             self.unsupported(f"ssc:{kind} of a value with a space in it", where)
             return None

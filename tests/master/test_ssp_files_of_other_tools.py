@@ -1,0 +1,50 @@
+"""SSP files as other tools may write them, within the SSP 1.0 schema, and
+mistakes in them: each is read as the standard says or refused naming the
+file, the connection or component, the variable and what was expected."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.master.test_ssp_transforms import _anytypes, fmus  # noqa: F401 (the fixture)
+from windquad_cosim.errors import SystemDescriptionError
+from windquad_cosim.master import parse_system, run
+from windquad_cosim.master.system import load_system
+
+BOOLEAN_MAP_AS_DIGITS = (
+    '<ssd:Connection startElement="A" startConnector="b_out" endElement="B" endConnector="b_in">'
+    '<ssc:BooleanMappingTransformation><ssc:MapEntry source="0" target="1"/>'
+    '<ssc:MapEntry source="1" target="0"/></ssc:BooleanMappingTransformation></ssd:Connection>')
+
+
+def test_a_boolean_mapping_written_with_1_and_0_is_a_boolean_mapping(tmp_path, fmus):  # noqa: F811
+    # MapEntry source and target are xs:boolean, whose lexical forms are true, false, 1 and 0
+    spec = load_system(_anytypes(tmp_path, fmus, BOOLEAN_MAP_AS_DIGITS))
+    assert [str(c) for c in spec.connections] == ["A.b_out -> B.b_in | map false=true true=false"]
+    spec.record[:] = [type(spec.connections[0].source).parse("B.b_in", "t")]
+    # A's b_out is not b_in = not true = false, mapped to true
+    assert run(spec).table.column("B.b_in").to_pylist()[-1] is True
+
+
+def _enum_system(fmus, transform: str) -> dict:  # noqa: F811
+    return {"components": {"A": {"fmu": str(fmus["anytype"]), "parameters": {"e_in": 1}},
+                           "B": {"fmu": str(fmus["anytype"])}},
+            "connections": [f"A.e_out -> B.e_in | {transform}"], "master": {"step": 0.5, "stop_time": 1.0},
+            "record": {"variables": ["B.e_in"]}}
+
+
+@pytest.mark.parametrize("transform, problem", [
+    ("enum lwo=high", "'lwo' is not an item of A.e_out's enumeration"),
+    ("enum low=hihg", "'hihg' is not an item of B.e_in's enumeration"),
+])
+def test_an_enumeration_mapping_of_an_item_the_enumeration_lacks_is_refused(fmus, transform, problem):  # noqa: F811
+    with pytest.raises(SystemDescriptionError) as err:
+        run(parse_system(_enum_system(fmus, transform), "t.toml"))
+    [message] = err.value.problems
+    assert message.startswith(f"connection A.e_out -> B.e_in | {transform}: {problem} (its items: ")
+    assert "low" in message and "high" in message
+
+
+def test_an_enumeration_mapping_of_known_items_still_maps(fmus):  # noqa: F811
+    assert run(parse_system(_enum_system(fmus, "enum low=high"), "t.toml")).table.column("B.e_in").to_pylist() \
+        == [3, 3, 3]
