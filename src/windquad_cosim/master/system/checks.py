@@ -334,7 +334,8 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
             if problem:
                 problems.append(f"connection {conn}: type {src.type} does not match {dst.type}: {problem}")
         if conn.transform is not None:
-            problem = transform_problem(conn.transform, dst.type, f"connection {conn}")
+            problem = transform_problem(conn.transform, dst.type, f"connection {conn}") \
+                or _enum_items_problem(conn, src, dst)
             if problem:
                 problems.append(problem)
         n_src = endpoint_size(spec, fmus, conn.source)
@@ -348,6 +349,21 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
             warnings.append(f"connection {conn}: {finding[1]}")
     _check_aliased_inputs(spec, fmus, driven, problems)
     return driven
+
+
+def _enum_items_problem(conn, src, dst) -> str | None:
+    """An enumeration mapping names items of the source's and the target's enumerations: one that
+    is not an item would never match (or never be given) and the entry would be dropped unseen."""
+    if conn.transform.kind != "enum":
+        return None
+    for end, var, names in ((conn.source, src, [s for s, _ in conn.transform.table]),
+                            (conn.target, dst, [t for _, t in conn.transform.table])):
+        items = [i.name for i in getattr(getattr(var, "declaredType", None), "items", None) or ()]
+        for name in names:
+            if name not in items:
+                return (f"connection {conn}: '{name}' is not an item of {end}'s enumeration "
+                        f"(its items: {', '.join(items) or 'none'})")
+    return None
 
 
 def _check_aliased_inputs(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
