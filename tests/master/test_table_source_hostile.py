@@ -92,3 +92,11 @@ def test_a_csv_separated_by_semicolons_is_told_to_use_commas(tmp_path):
     with pytest.raises(BuildError, match=r"one column only \('time;wind_x'\).*separated by commas \(this file is "
                                          r"separated by ';'\)"):
         read_table(path)
+
+
+def test_a_column_named_as_an_array_element_keeps_its_index_and_a_bracket_after_a_space_is_a_unit(tmp_path):
+    # result files name a Modelica array's scalars e[1], e[2] (and A[1,2]): that is the name, not a unit
+    path = csv(tmp_path, "time,e[1],e[2],\"A[1,2]\",x [m],y[m/s],z [1]\n0,1,2,3,4,5,6\n1,2,3,4,5,6,7\n")
+    names, units, _ = read_table(path)
+    assert names == ["time", "e[1]", "e[2]", "A[1,2]", "x", "y", "z"]
+    assert units == [None, None, None, None, "m", "m/s", "1"]

@@ -27,6 +27,7 @@ from pathlib import Path
 from ..errors import BuildError
 
 _UNIT = re.compile(r"^\s*(.*?)\s*\[([^\]]*)\]\s*$")
+_INDEX = re.compile(r"^.*\S\[\d+(,\s*\d+)*\]$")  # e[1], A[1,2]: an array's scalar, as result files name them
 _C_NAME = re.compile(r"[^A-Za-z0-9_]")
 
 
@@ -69,7 +70,7 @@ def read_table(path: Path) -> tuple[list[str], list[str | None], list[list[float
     names, units, columns = [], [], []
     for field, column in zip(table.schema, table.columns):
         name, unit = field.name, None
-        m = _UNIT.match(name)
+        m = None if _INDEX.match(name) else _UNIT.match(name)
         if m:
             name, unit = m[1], m[2] or None
         meta = field.metadata or {}
