@@ -85,7 +85,9 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
     m = compute_metrics(table) if reason.ok else {"final_pos_error": math.nan}
     said = f"{reason.value}: {message}" if message else reason.value  # the status once, then why
     click.echo(f"{spec.name}: {said}")
-    span = table['time'][-1].as_py() - spec.master.start_time if table.num_rows else 0.0
+    # with nothing recorded there is no row to read the end from: a completed run reached the stop time
+    span = table['time'][-1].as_py() - spec.master.start_time if table.num_rows else \
+        (spec.master.stop_time - spec.master.start_time if reason.ok else 0.0)
     say(f"  simulated {span:g} s in {wall:.3f} s wall "
                f"({spec.master.algorithm}, step {spec.master.step:g} s)")
     if not math.isnan(m["final_pos_error"]):
@@ -107,10 +109,14 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
 
 def default_settings(spec) -> list[str]:
     """The master settings that decide the run but that nothing set (e.g. an SSP without a
-    DefaultExperiment stopTime): the defaults are used, and said."""
+    DefaultExperiment stopTime): the defaults are used, and said; and a system that records nothing."""
     given = spec.raw.get("master") or {}
-    return [f"master.{key} is not set in {spec.source}: the default {getattr(spec.master, key):g} s is used "
-            f"(--set master.{key}=... sets it)" for key in ("stop_time", "step") if key not in given]
+    notes = [f"master.{key} is not set in {spec.source}: the default {getattr(spec.master, key):g} s is used "
+             f"(--set master.{key}=... sets it)" for key in ("stop_time", "step") if key not in given]
+    if not spec.record:
+        notes.append(f"{spec.source} records nothing: it names no record.variables "
+                     "([record] variables = [\"comp.variable\", ...] names what to record)")
+    return notes
 
 
 def design_point(experiment: Path, overrides: dict[str, Any], point: int | None, controller=None,
