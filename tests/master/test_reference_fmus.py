@@ -77,3 +77,15 @@ def test_fmi1_reference_fmus_agree_with_fmpy_simulate_fmu_exactly(tmp_path, name
     theirs = fmpy.simulate_fmu(path, stop_time=stop, output_interval=step, output=outputs)
     for o in outputs:
         np.testing.assert_array_equal(table[f"m.{o}"].to_numpy(), theirs[o], err_msg=o)
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_a_state_output_given_its_start_value_runs_as_fmpy_simulate_fmu_with_start_values(tmp_path, version):
+    # BouncingBall's h is an output with initial = exact: its start value is the ball's initial height
+    from fmpy import simulate_fmu
+
+    path = fmu(version, "BouncingBall")
+    table, reason, _ = run(tmp_path, {"b": {"fmu": path, "parameters": {"h": 2.0}}}, ["b.h"], stop=1.0)
+    theirs = simulate_fmu(path, start_values={"h": 2.0}, stop_time=1.0, output_interval=0.1, output=["h"])
+    assert reason is ExitReason.COMPLETED and table["b.h"].to_pylist()[0] == 2.0
+    assert table["b.h"].to_pylist() == pytest.approx(list(theirs["h"]), rel=1e-12, abs=1e-12)

@@ -71,12 +71,20 @@ SET_MODES = ("instantiated", "initialization", "step")
 def set_rule_problem(where: str, var, mode: str) -> str | None:
     """Whether FMI allows setting the variable in this mode (FMI 2.0 section
     4.2.4 / FMI 3.0 section 4.2 state tables): before initialisation mode
-    parameters and inputs with a start value; in initialisation mode those
-    with initial exact or approx and inputs; in step mode inputs and tunable
-    parameters only. Never outputs, locals, calculated parameters or constants."""
+    parameters, inputs, and outputs and locals with initial exact or approx (a
+    state's start value); in initialisation mode parameters with initial exact
+    or approx and inputs; in step mode inputs and tunable parameters only.
+    Never calculated parameters or constants."""
     c, v = var.causality, var.variability
     if v == "constant":
         return f"{where}: '{var.name}' is a constant; FMI allows no set of a constant"
+    if mode == "instantiated" and c in ("output", "local"):
+        # FMI 2.0 4.2.4 / FMI 3.0: before initialisation, any non-constant with initial exact or approx
+        # (a state's start value: BouncingBall's h); none declared for an output or a local is calculated
+        if getattr(var, "initial", None) in ("exact", "approx"):
+            return None
+        return (f"{where}: '{var.name}' is {with_article(c)} the FMU calculates (initial = calculated); before "
+                "initialisation FMI allows setting parameters, inputs and variables with initial = exact or approx")
     if c not in ("parameter", "structuralParameter", "input"):
         return (f"{where}: '{var.name}' is a{'n' if c[0] in 'aeiou' else ''} {c}; FMI allows setting only "
                 "parameters and inputs")
