@@ -48,3 +48,13 @@ def test_an_enumeration_mapping_of_an_item_the_enumeration_lacks_is_refused(fmus
 def test_an_enumeration_mapping_of_known_items_still_maps(fmus):  # noqa: F811
     assert run(parse_system(_enum_system(fmus, "enum low=high"), "t.toml")).table.column("B.e_in").to_pylist() \
         == [3, 3, 3]
+
+
+def test_a_system_binding_for_a_component_name_with_a_typo_offers_the_close_component(tmp_path, fmus):  # noqa: F811
+    from tests.master.test_ssp_transforms import _gain_only, _inline, _real
+
+    with pytest.raises(SystemDescriptionError) as err:
+        load_system(_gain_only(tmp_path, fmus, system_bindings=_inline(_real("Gain.k", 2.0))))
+    [message] = err.value.problems
+    assert message.startswith("system 'root' parameter binding: parameter 'Gain.k': no component 'Gain' "
+                              "(did you mean 'Gain1'?)")

@@ -446,6 +446,12 @@ class _Reader:
             rest = pname[len(comp) + 1:] if comp is not None else ""
             if comp is None and any(pname.startswith(c + ".") for c in self.refused):
                 return  # its component's problem is already reported
+            head = pname.partition(".")[0]
+            if comp is None and "." in pname and _close(head, components):  # a typo, not the system's own
+                self.problems.append(f"{where}: parameter '{pname}': no component '{head}'"
+                                     + _close(head, components) + " (a system's binding names "
+                                     "'component.parameter')")
+                return
             if comp is None:
                 self.unsupported(f"parameter '{pname}' for the system's own connectors "
                                  "(expected 'component.parameter')", where)
