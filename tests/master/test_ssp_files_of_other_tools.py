@@ -58,3 +58,26 @@ def test_a_system_binding_for_a_component_name_with_a_typo_offers_the_close_comp
     [message] = err.value.problems
     assert message.startswith("system 'root' parameter binding: parameter 'Gain.k': no component 'Gain' "
                               "(did you mean 'Gain1'?)")
+
+
+def _enum_value(tmp_path, fmus, item: str):  # noqa: F811
+    from tests.master.test_ssp_transforms import _component, _connector, _inline, _ssd
+
+    binding = _inline(f'<ssv:Parameter name="e_in"><ssv:Enumeration value="{item}"/></ssv:Parameter>')
+    conn = _connector("e_out", "output", "Integer").replace("<ssc:Integer/>", '<ssc:Enumeration name="Mode"/>')
+    return _ssd(tmp_path / "ev", {"anytype": fmus["anytype"]}, _component("A", "anytype", conn, binding))
+
+
+def test_an_enumeration_value_in_a_parameter_set_is_its_items_integer(tmp_path, fmus):  # noqa: F811
+    # SSV's ssv:Enumeration gives an item by name; the FMU is set the item's integer (high = 3)
+    spec = load_system(_enum_value(tmp_path, fmus, "high"))
+    assert spec.components["A"].parameters == {"e_in": 3}
+    spec.record[:] = [type(spec.record[0]).parse("A.e_out", "t")]
+    assert run(spec).table.column("A.e_out").to_pylist()[-1] == 3
+
+
+def test_an_enumeration_value_that_is_not_an_item_is_refused_with_the_items(tmp_path, fmus):  # noqa: F811
+    with pytest.raises(SystemDescriptionError) as err:
+        load_system(_enum_value(tmp_path, fmus, "hgih"))
+    assert err.value.problems == ["component 'A' parameter 'e_in': 'hgih' is not an item of its enumeration in "
+                                  "anytype.fmu (its items: low, mid, high)"]

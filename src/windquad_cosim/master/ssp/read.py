@@ -537,9 +537,11 @@ class _Reader:
             self.problems.append(f"{where} has no value")
             return None
         kind, text = self.local(el), el.get("value")
-        if kind in ("Enumeration", "Binary"):
-            self.unsupported(f"an {kind} value", where)
+        if kind == "Binary":
+            self.unsupported(f"a {kind} value", where)
             return None
+        if kind == "Enumeration":  # an item by name: its integer is known once the FMU is (_check_fmus)
+            return _Item(text or "")
         try:
             if kind == "Real":
                 return float(text)
@@ -679,6 +681,9 @@ class _Reader:
                 if not self._same_unit(unit, var.unit):
                     self.problems.append(f"{where} has unit '{unit}'; {fmu.path.name} declares '{var.unit}' "
                                          "(unit conversion is not supported)")
+            for pname, value in comp["parameters"].items():
+                if isinstance(value, _Item):
+                    comp["parameters"][pname] = self._item_value(name, pname, value, have.get(pname), fmu.path.name)
             for pname, unit in comp.pop("_units", {}).items():
                 var = have.get(pname)
                 if var is not None and not self._same_unit(unit, var.unit):
@@ -686,8 +691,32 @@ class _Reader:
                                          f"{fmu.path.name} declares '{var.unit}' (unit conversion is not supported)")
 
 
+    def _item_value(self, comp: str, pname: str, item: "_Item", var, fmu: str) -> int | None:
+        """An ssv:Enumeration value (an item's name) as the integer of that item of the FMU's enumeration."""
+        where = f"component '{comp}' parameter '{pname}'"
+        if var is None:
+            self.problems.append(f"{where}: {fmu} has no variable '{pname}'")
+            return None
+        items = {i.name: int(i.value) for i in getattr(getattr(var, "declaredType", None), "items", None) or ()}
+        if var.type != "Enumeration":
+            self.problems.append(f"{where}: an Enumeration value ('{item.name}'); in {fmu} '{pname}' is {var.type}")
+        elif item.name not in items:
+            self.problems.append(f"{where}: '{item.name}' is not an item of its enumeration in {fmu} "
+                                 f"(its items: {', '.join(items)})")
+        return items.get(item.name)
+
+
+class _Item:
+    """An ssv:Enumeration value: an item of the FMU's enumeration, by name."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+
 def _value_type(value) -> str:
     """The FMI 2.0 type name of a parameter value read from an SSV (for a transformation's check)."""
+    if isinstance(value, _Item):
+        return "Enumeration"
     return "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else \
         "Real" if isinstance(value, float) else "String"
 
