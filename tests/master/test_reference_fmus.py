@@ -89,3 +89,15 @@ def test_a_state_output_given_its_start_value_runs_as_fmpy_simulate_fmu_with_sta
     theirs = simulate_fmu(path, start_values={"h": 2.0}, stop_time=1.0, output_interval=0.1, output=["h"])
     assert reason is ExitReason.COMPLETED and table["b.h"].to_pylist()[0] == 2.0
     assert table["b.h"].to_pylist() == pytest.approx(list(theirs["h"]), rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("version", ["1.0", "2.0", "3.0"])
+def test_an_enumeration_mapping_of_their_items_with_spaces_maps_option_1_to_option_2(tmp_path, version):
+    path = write_system(tmp_path / "s.toml", {"a": {"fmu": fmu(version, "Feedthrough"),
+                                                    "parameters": {"Enumeration_input": 1}},
+                                              "b": {"fmu": fmu(version, "Feedthrough")}},
+                        ['a.Enumeration_output -> b.Enumeration_input | enum "Option 1"="Option 2"'],
+                        master={"step": 0.5, "stop_time": 1.0}, record={"variables": ["b.Enumeration_output"]})
+    outcome = run_system(load_system(path))
+    assert outcome.status is ExitReason.COMPLETED
+    assert outcome.table["b.Enumeration_output"].to_pylist() == [2, 2, 2]

@@ -81,3 +81,21 @@ def test_an_enumeration_value_that_is_not_an_item_is_refused_with_the_items(tmp_
         load_system(_enum_value(tmp_path, fmus, "hgih"))
     assert err.value.problems == ["component 'A' parameter 'e_in': 'hgih' is not an item of its enumeration in "
                                   "anytype.fmu (its items: low, mid, high)"]
+
+
+def test_an_enumeration_mapping_of_items_with_spaces_reads_and_prints_them_quoted(tmp_path, fmus):  # noqa: F811
+    # Reference-FMUs name their items "Option 1", "Option 2": an SSD maps them as written
+    mapping = ('<ssd:Connection startElement="A" startConnector="e_out" endElement="B" endConnector="e_in">'
+               '<ssc:EnumerationMappingTransformation><ssc:MapEntry source="Option 1" target="Option &quot;2&quot;"/>'
+               '</ssc:EnumerationMappingTransformation></ssd:Connection>')
+    spec = load_system(_anytypes(tmp_path, fmus, mapping))
+    [connection] = spec.connections
+    assert connection.transform.table == (("Option 1", 'Option "2"'),)
+    assert str(connection) == 'A.e_out -> B.e_in | enum "Option 1"="Option \\"2\\""'
+
+
+def test_a_quoted_enumeration_item_in_a_toml_connection_is_one_item(fmus):  # noqa: F811
+    spec = parse_system(_enum_system(fmus, 'enum "Option 1"=high low="a b"'), "t.toml")
+    assert spec.connections[0].transform.table == (("Option 1", "high"), ("low", "a b"))
+    with pytest.raises(SystemDescriptionError, match="'\"Option' is not source=target"):
+        parse_system(_enum_system(fmus, 'enum "Option 1=high'), "t.toml")

@@ -50,7 +50,7 @@ from ...scratch import make_scratch
 from ..fmi.archive import check_zip
 from ..fmi.component import REAL_TYPES, refusal_of, unpack
 from ..system.names import endpoint_text, split_connection, split_endpoint
-from ..system.transforms import SEPARATOR, parse_transform
+from ..system.transforms import SEPARATOR, enum_word, parse_transform
 from ..system.transforms import type_problem as transform_problem
 from ..words import with_article
 from .xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
@@ -361,6 +361,9 @@ class _Reader:
         if word is None:
             self.unsupported(f"ssc:{kind}", where)
             return None
+        if word == "enum":  # item names as written, quoted where they have to be ("Option 1")
+            return " ".join(["enum", *(f"{enum_word(e.get('source') or '')}={enum_word(e.get('target') or '')}"
+                                       for e in element.findall("ssc:MapEntry", NS))])
         entries = [f"{e.get('source')}={e.get('target')}" for e in element.findall("ssc:MapEntry", NS)]
         if kind == "BooleanMappingTransformation":  # xs:boolean: 1 and 0 are true and false too
             words = {"1": "true", "0": "false"}

@@ -12,12 +12,14 @@ In a system TOML a connection carries one after a bar:
     "a.on -> b.enabled | map true=false false=true"
     "a.mode -> b.mode | map 1=2 2=1"
     "a.gear -> b.gear | enum Low=High High=Low"
+    'a.opt -> b.opt | enum "Option 1"="Option 2"'      (an item with a space in double quotes)
 
 The same text is what Connection prints, so TOML, SSP export and import say the same."""
 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from typing import Any
@@ -52,9 +54,39 @@ def _number(x: float) -> str:
 
 
 def _word(v: Any) -> str:
+    """A table value as the text writes it: an item name with a space, a quote, '=' or a backslash in
+    double quotes (Reference-FMUs' items are "Option 1", "Option 2")."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    return str(v)
+    text = str(v)
+    if text and not _NEEDS_QUOTES.search(text):
+        return text
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+_NEEDS_QUOTES = re.compile(r'[\s"=\\]')
+_ITEM = r'(?:"((?:[^"\\]|\\.)*)"|([^\s"=]+))'
+_ENUM_PAIR = re.compile(rf"\s*{_ITEM}={_ITEM}(?=\s|$)")
+
+
+def enum_word(name: str) -> str:
+    """An enumeration item's name as the text after a connection's bar writes it."""
+    return _word(name)
+
+
+def _enum_pairs(text: str, where: str, problems: list[str]) -> list[tuple[str, str]] | None:
+    """The source=target pairs of an enumeration mapping, an item in double quotes when it has to be."""
+    pairs, at = [], 0
+    while text[at:].strip():
+        m = _ENUM_PAIR.match(text, at)
+        if m is None:
+            problems.append(f"{where}: '{text[at:].split()[0]}' is not source=target")
+            return None
+        s = m[2] if m[2] is not None else re.sub(r"\\(.)", r"\1", m[1])
+        t = m[4] if m[4] is not None else re.sub(r"\\(.)", r"\1", m[3])
+        pairs.append((s, t))
+        at = m.end()
+    return pairs
 
 
 def _scalar(text: str, where: str, problems: list[str]) -> Any:
@@ -73,14 +105,15 @@ def parse_transform(text: str, where: str, problems: list[str]) -> Transform | N
         return None
     if words[0] in ("map", "enum"):
         pairs = []
-        for w in words[1:]:
+        if words[0] == "enum":
+            pairs = _enum_pairs(text.strip()[len("enum"):], where, problems)
+            if pairs is None:
+                return None
+        for w in words[1:] if words[0] == "map" else ():
             s, eq, t = w.partition("=")
             if not eq or not s or not t:
                 problems.append(f"{where}: '{w}' is not source=target")
                 return None
-            if words[0] == "enum":
-                pairs.append((s, t))
-                continue
             a, b = _scalar(s, where, problems), _scalar(t, where, problems)
             if a is None or b is None or isinstance(a, float) or isinstance(b, float) or type(a) is not type(b):
                 problems.append(f"{where}: map {w}: expected two integers or two Booleans")
