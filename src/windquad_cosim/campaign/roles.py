@@ -77,6 +77,10 @@ def interface_findings(fmu_path: Path | str, role: str = "controller",
     refusal = refusal_of(fmu)
     if refusal:
         problems.append(refusal)
+    elif not fmu.binary().is_file():  # it may fit the role, but it cannot run here (as simulate says)
+        problems.append(f"{fmu.path.name} has no binary for this platform "
+                        f"({fmu.binary().relative_to(fmu.directory)}); rebuild it from its sources with "
+                        "fmpy.build.build_platform_binary")
     have = fmu.variables
     for req in contract(role, wiring):
         v = have.get(req.name)

@@ -21,7 +21,7 @@ ROLE_CHOICES = ["controller", "plant", "wind", "reference"]
 def check_interface_cmd(ctx: click.Context, fmu: Path, role: str) -> None:
     """List every incompatibility of FMU with a role.
 
-    FMU is an FMI 2.0 or 3.0 co-simulation FMU; it is compared with the variables,
+    FMU is an FMI 1.0, 2.0 or 3.0 co-simulation FMU; it is compared with the variables,
     causalities and units the standard wiring (experiments/systems/windquad.toml)
     needs of the --role component. FMU may also be an SSP (an .ssp archive or an
     unpacked .ssd) or a system TOML file (an experiment with a [design] is refused:
