@@ -209,6 +209,7 @@ def check_report(spec: SystemSpec) -> CheckReport:
     report = CheckReport()
     problems = report.problems
     fmus = report.fmus = _unpacked(spec, problems)
+    problems.extend(_once_per_process(fmus))
     spec = report.spec = without_dropped(spec, fmus)
     report.notes = list(spec.dropped)
     driven = _check_connections(spec, fmus, problems, report.warnings)
@@ -224,6 +225,20 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
     """Return (problems, unpacked FMUs by component); problems is empty when the system can run."""
     report = check_report(spec)
     return report.problems, report.fmus
+
+
+def _once_per_process(fmus: dict[str, UnpackedFmu]) -> list[str]:
+    """Components that would be instances of one library of an FMU that declares
+    canBeInstantiatedOnlyOncePerProcess (one file is extracted, and its library loaded, once)."""
+    users: dict[object, list[str]] = {}
+    for name, fmu in fmus.items():
+        cs = fmu.md.coSimulation
+        if cs is not None and cs.canBeInstantiatedOnlyOncePerProcess:
+            users.setdefault(fmu.directory, []).append(name)
+    return [f"components {', '.join(repr(n) for n in names)}: {fmus[names[0]].path.name} declares "
+            "canBeInstantiatedOnlyOncePerProcess = true: FMI allows one instance of it per process, "
+            f"and these would be {len(names)} instances of it"
+            for names in users.values() if len(names) > 1]
 
 
 def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
