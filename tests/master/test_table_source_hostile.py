@@ -100,3 +100,9 @@ def test_a_column_named_as_an_array_element_keeps_its_index_and_a_bracket_after_
     names, units, _ = read_table(path)
     assert names == ["time", "e[1]", "e[2]", "A[1,2]", "x", "y", "z"]
     assert units == [None, None, None, None, "m", "m/s", "1"]
+
+
+def test_a_trailing_comma_is_said_as_a_column_without_a_name(tmp_path):
+    path = csv(tmp_path, "time,u,\n0,1,\n1,2,\n")
+    with pytest.raises(BuildError, match=r"t\.csv: column 3 has no name \(a trailing comma\?\)"):
+        read_table(path)

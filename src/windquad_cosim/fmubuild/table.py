@@ -68,8 +68,11 @@ def read_table(path: Path) -> tuple[list[str], list[str | None], list[list[float
                          "at least one more" + (f", separated by commas (this file is separated by {sep!r})"
                                                 if sep else ""))
     names, units, columns = [], [], []
-    for field, column in zip(table.schema, table.columns):
+    for i, (field, column) in enumerate(zip(table.schema, table.columns)):
         name, unit = field.name, None
+        if not name.strip():  # before its cells: an empty header is most often a trailing comma
+            raise BuildError(f"{path}: column {i + 1} has no name"
+                             + (" (a trailing comma?)" if i == table.num_columns - 1 else ""))
         m = None if _INDEX.match(name) else _UNIT.match(name)
         if m:
             name, unit = m[1], m[2] or None
