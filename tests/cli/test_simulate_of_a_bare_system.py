@@ -15,3 +15,11 @@ def test_a_system_that_records_nothing_says_so_and_the_time_it_simulated(tmp_pat
     assert proc.returncode == 0, proc.stderr
     assert "simulated 2 s in" in proc.stdout + proc.stderr
     assert f"note: {path} records nothing: it names no record.variables" in proc.stderr
+
+
+def test_simulate_of_an_fmu_file_says_it_is_an_fmu_and_how_to_run_it():
+    fmu = built_fmu("wind")
+    proc = windquad("simulate", fmu)
+    assert proc.returncode == 1
+    assert f"{fmu} is an FMU, not a system: name it in a system TOML ([components.NAME] fmu = " in proc.stderr
+    assert "codec" not in proc.stderr

@@ -193,6 +193,9 @@ def read_toml(path: Path, schema: Table = SYSTEM, _chain: tuple[Path, ...] = ())
         return _read_ssp(path, schema, where)
     if path.is_dir():
         raise SystemDescriptionError([f"{where} {path} is a directory, expected a TOML file"])
+    if path.suffix.lower() == ".fmu":  # read as text it would be a UTF-8 decoding error
+        raise SystemDescriptionError([f"{where} {path} is an FMU, not a system: name it in a system TOML "
+                                      f"([components.NAME] fmu = \"{path.name}\") or an SSP"])
     try:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
