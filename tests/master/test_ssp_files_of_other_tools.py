@@ -10,6 +10,7 @@ from tests.master.test_ssp_transforms import _anytypes, fmus  # noqa: F401 (the 
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.master import parse_system, run
 from windquad_cosim.master.system import load_system
+from windquad_cosim.paths import project_root
 
 BOOLEAN_MAP_AS_DIGITS = (
     '<ssd:Connection startElement="A" startConnector="b_out" endElement="B" endConnector="b_in">'
@@ -99,3 +100,48 @@ def test_a_quoted_enumeration_item_in_a_toml_connection_is_one_item(fmus):  # no
     assert spec.connections[0].transform.table == (("Option 1", "high"), ("low", "a b"))
     with pytest.raises(SystemDescriptionError, match="'\"Option' is not source=target"):
         parse_system(_enum_system(fmus, 'enum "Option 1=high'), "t.toml")
+
+
+def test_an_exported_enumeration_connector_names_an_enumeration_the_ssd_defines(tmp_path, fmus):  # noqa: F811
+    # SSP 1.0 ssc:Enumeration name "references into the set of defined enumerations ... the Enumerations
+    # element of the root element": the export defines each with its FMU's items
+    import zipfile
+
+    from lxml import etree
+
+    from windquad_cosim.master.ssp.write import write_ssp
+
+    connection = '<ssd:Connection startElement="A" startConnector="e_out" endElement="B" endConnector="e_in"/>'
+    spec = load_system(_anytypes(tmp_path, fmus, connection))
+    with zipfile.ZipFile(write_ssp(spec, tmp_path / "e.ssp")) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    used = {e.get("name") for e in root.iterfind(".//ssd:Connector/ssc:Enumeration", ns)}
+    defined = {e.get("name"): [(i.get("name"), i.get("value")) for i in e.iterfind("ssc:Item", ns)]
+               for e in root.iterfind("ssd:Enumerations/ssc:Enumeration", ns)}
+    assert used == {"Mode"} and defined == {"Mode": [("low", "1"), ("mid", "2"), ("high", "3")]}
+
+
+def test_an_export_writes_an_enumeration_connector_only_where_a_connection_needs_it_and_libcosim_runs_it(
+        tmp_path, fmus):  # noqa: F811
+    # libcosim aborts the process at any Enumeration connector, connected or not
+    import subprocess
+    import sys
+
+    from tests.support.peers import libcosim_missing
+    from windquad_cosim.master.ssp.write import write_ssp
+
+    spec = parse_system({"components": {"A": {"fmu": str(fmus["anytype"]), "parameters": {"f64_in": 1.5}}},
+                         "master": {"step": 0.5, "stop_time": 1.0}, "record": {"variables": ["A.f64_out"]}}, "t")
+    ssp = write_ssp(spec, tmp_path / "one.ssp")
+    again = load_system(ssp)
+    assert again.components["A"].parameters == {"f64_in": 1.5}
+    if libcosim_missing():
+        pytest.skip(libcosim_missing())
+    code = ("from tests.support.peers import run_libcosim; import sys; "
+            f"print(run_libcosim({str(ssp)!r}, 1.0, ['A.f64_out'])['A.f64_out'])")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=project_root())
+    assert proc.returncode == 0, proc.stderr[-500:]
+    assert float(proc.stdout.split()[-1]) == 2.5  # f64_out = f64_in + t

@@ -171,6 +171,10 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
     system = _el(root, SSD, "System", name=spec.name, description=description)
     elements = _el(system, SSD, "Elements")
     units: set[str] = set()
+    enumerations: dict[str, list] = {}  # the enumerations the connectors name, defined in the SSD
+    # libcosim stops at any Enumeration connector ("Don't know how to handle Enumeration type"): one is
+    # written only where a connection needs it, so that a system without such a connection runs there
+    connected = {(e.component, e.variable) for c in spec.connections for e in (c.source, c.target)}
     for name, comp in spec.components.items():
         fmu = fmus[name]
         element = _el(elements, SSD, "Component", name=name, type=FMU_TYPE, source=resources[name],
@@ -180,10 +184,14 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
             kind = _SSC_TYPE.get(var.type)
             if var.causality not in _CONNECTOR_KINDS or kind is None or getattr(var, "dimensions", None):
                 continue  # SSP 1.0 has no connector for FMI 3.0's other types and arrays
+            if kind == "Enumeration" and (name, var.name) not in connected:
+                continue
             connector = _el(connectors, SSD, "Connector", name=var.name, kind=var.causality)
             if kind == "Enumeration":  # named by its FMU's type (the values are the items' integers)
                 declared = getattr(var, "declaredType", None)
-                _el(connector, SSC, kind, name=getattr(declared, "name", None) or var.name)
+                enum_name = getattr(declared, "name", None) or var.name
+                _el(connector, SSC, kind, name=enum_name)
+                enumerations.setdefault(enum_name, list(getattr(declared, "items", None) or ()))
                 continue
             _el(connector, SSC, kind, unit=(var.unit or None) if kind == "Real" else None)
             if kind == "Real" and var.unit:
@@ -219,6 +227,13 @@ def build_ssd(spec: SystemSpec) -> tuple[etree._Element, dict[str, Path]]:
                        startConnector=c.source.variable, endElement=c.target.component, endConnector=c.target.variable)
             if c.transform is not None:
                 transform_element(conn, c.transform)
+    if any(enumerations.values()):  # SSP 1.0: a connector's Enumeration name refers into these
+        table = _el(root, SSD, "Enumerations")
+        for enum_name, items in enumerations.items():
+            if items:
+                enumeration = _el(table, SSC, "Enumeration", name=enum_name)
+                for item in items:
+                    _el(enumeration, SSC, "Item", name=item.name, value=int(item.value))
     defined = [(u, base_unit(u)) for u in sorted(units)]
     if any(b is not None for _, b in defined):
         unit_table = _el(root, SSD, "Units")
