@@ -33,6 +33,7 @@ import numpy as np
 import pyarrow as pa
 
 from ...errors import ExitReason, FmuError
+from ..fmi import capability
 from ..system.description import MasterSettings, SystemSpec
 from ..system.names import split_endpoint
 from .coupling import can_save_state
@@ -50,6 +51,9 @@ def adaptive_problems(spec: SystemSpec, fmus: dict, control: "AdaptiveStep") -> 
             for n, c in spec.components.items() if c.step_multiple != 1]
     out += [f"component '{n}': its FMU cannot get and set its state (canGetAndSetFMUstate): no rollback"
             for n, f in fmus.items() if not can_save_state(f)]
+    out += [f"component '{n}': {f.path.name} declares canHandleVariableCommunicationStepSize = false: it needs "
+            "one communication step size, which the adaptive step control varies"
+            for n, f in fmus.items() if not capability(f, "canHandleVariableCommunicationStepSize")]
     for name in control.step_parameters:
         comp, param = split_endpoint(name) or (name, "")
         var = fmus[comp].variables.get(param) if comp in fmus else None

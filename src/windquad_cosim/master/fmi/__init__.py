@@ -5,11 +5,12 @@ May import: `windquad_cosim.errors`, `windquad_cosim.scratch`, `windquad_cosim.p
 Nothing else of the master: the other rooms build on this one."""
 
 from .archive import check_archive, check_zip
+from .capabilities import capability
 from .component import REAL_TYPES, Component, InstancePool, UnpackedFmu, fmu_tolerance, refusal_of, unpack
 from .crash import ProcessCrashed, run_located
 from .types import FmiType, fmi_type
 
 __all__ = [
-    "Component", "FmiType", "InstancePool", "ProcessCrashed", "REAL_TYPES", "UnpackedFmu", "check_archive",
-    "check_zip", "fmi_type", "fmu_tolerance", "refusal_of", "run_located", "unpack",
+    "Component", "FmiType", "InstancePool", "ProcessCrashed", "REAL_TYPES", "UnpackedFmu", "capability",
+    "check_archive", "check_zip", "fmi_type", "fmu_tolerance", "refusal_of", "run_located", "unpack",
 ]

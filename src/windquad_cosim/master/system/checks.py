@@ -11,6 +11,7 @@ import re
 from dataclasses import dataclass, field
 
 from ...errors import SystemDescriptionError
+from ..fmi import capability
 from ..fmi import types as fmitypes
 from ..fmi.component import UnpackedFmu, element_count, is_array, refusal_of, unpack
 from ..words import with_article
@@ -232,8 +233,7 @@ def _once_per_process(fmus: dict[str, UnpackedFmu]) -> list[str]:
     canBeInstantiatedOnlyOncePerProcess (one file is extracted, and its library loaded, once)."""
     users: dict[object, list[str]] = {}
     for name, fmu in fmus.items():
-        cs = fmu.md.coSimulation
-        if cs is not None and cs.canBeInstantiatedOnlyOncePerProcess:
+        if capability(fmu, "canBeInstantiatedOnlyOncePerProcess"):
             users.setdefault(fmu.directory, []).append(name)
     return [f"components {', '.join(repr(n) for n in names)}: {fmus[names[0]].path.name} declares "
             "canBeInstantiatedOnlyOncePerProcess = true: FMI allows one instance of it per process, "
