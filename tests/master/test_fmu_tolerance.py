@@ -87,3 +87,12 @@ def test_relative_tolerance_round_trips_through_an_ssp(tolerant, tmp_path):
         again = load_system(write_ssp(spec, tmp_path / f"t{setting}.ssp"))
         assert again.components["t"].relative_tolerance == setting
         assert set(run(again).table.column("t.tolerance_used").to_pylist()) == {1e-6 if setting != "none" else 0.0}
+
+
+def test_a_relative_tolerance_given_to_an_fmi1_component_is_refused_not_ignored(tolerant):
+    # FMI 1.0 co-simulation has no tolerance argument: a number set for it could not reach the FMU
+    with pytest.raises(SystemDescriptionError) as err:
+        _run(tolerant["1.0"], relative_tolerance=1e-6)
+    assert err.value.problems == ["component 't': relative_tolerance = 1e-06: tolerant.fmu is FMI 1.0, whose "
+                                  "co-simulation has no tolerance argument (leave it out, or \"none\")"]
+    assert set(_run(tolerant["1.0"], relative_tolerance="none").column("t.tolerance_used").to_pylist()) == {0.0}

@@ -271,6 +271,10 @@ def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
             problems.append(f"component '{name}': step_multiple must be a positive integer, "
                             f"got {comp.step_multiple!r}")
             continue
+        if fmu.md.fmiVersion == "1.0" and isinstance(comp.relative_tolerance, float):  # never silently dropped
+            problems.append(f"component '{name}': relative_tolerance = {comp.relative_tolerance:g}: {fmu.path.name} "
+                            "is FMI 1.0, whose co-simulation has no tolerance argument (leave it out, or \"none\")")
+            continue
         fmus[name] = fmu
     return fmus
 
