@@ -145,3 +145,17 @@ def test_an_export_writes_an_enumeration_connector_only_where_a_connection_needs
                           cwd=project_root())
     assert proc.returncode == 0, proc.stderr[-500:]
     assert float(proc.stdout.split()[-1]) == 2.5  # f64_out = f64_in + t
+
+
+def test_an_fmu_file_named_with_uri_characters_exports_to_an_ssp_that_reads_back(tmp_path, fmus):  # noqa: F811
+    # '#', '?', '%' and '[' in a file name are a fragment, a query, an escape and invalid in a URI
+    import shutil
+
+    from windquad_cosim.master.ssp.write import write_ssp
+
+    odd = shutil.copy(fmus["gain"], tmp_path / "gain #2 ?100% [1].fmu")
+    spec = parse_system({"components": {"g": {"fmu": str(odd), "parameters": {"k": 2.0, "u": 1.5}}},
+                         "master": {"step": 0.5, "stop_time": 1.0}, "record": {"variables": ["g.y"]}}, "t")
+    again = load_system(write_ssp(spec, tmp_path / "odd.ssp"))
+    assert again.components["g"].fmu.name == "gain _2 _100_ _1_.fmu"
+    assert run(again).table.column("g.y").to_pylist() == [3.0] * 3

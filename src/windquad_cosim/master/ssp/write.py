@@ -96,7 +96,9 @@ def _resource_names(spec: SystemSpec, shas: dict[str, str]) -> dict[str, str]:
     for name, comp in spec.components.items():
         sha = shas[name]
         if sha not in by_sha:
-            stem = comp.fmu.stem
+            # a member name that is a plain URI path as written: '#', '?', '%', '[' ... would be read as a
+            # fragment, a query or an escape by other tools and by the reader (or fail xs:anyURI)
+            stem = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "._- " else "_" for ch in comp.fmu.stem)
             candidate = f"resources/{stem}.fmu"
             if candidate in taken:
                 candidate = f"resources/{stem}-{sha[:8]}.fmu"
