@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 
 from tests.master.test_ssp_transforms import _anytypes, fmus  # noqa: F401 (the fixture)
+from tests.support.anytype_fmu import build_anytype
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.master import parse_system, run
 from windquad_cosim.master.system import load_system
@@ -159,3 +160,50 @@ def test_an_fmu_file_named_with_uri_characters_exports_to_an_ssp_that_reads_back
     again = load_system(write_ssp(spec, tmp_path / "odd.ssp"))
     assert again.components["g"].fmu.name == "gain _2 _100_ _1_.fmu"
     assert run(again).table.column("g.y").to_pylist() == [3.0] * 3
+
+
+SSP2_CONNECTORS = ('<ssd:Connector name="f64_in" kind="input"><ssc:Float64/></ssd:Connector>'
+                   '<ssd:Connector name="f64_out" kind="output"><ssc:Float64 unit="m"/></ssd:Connector>'
+                   '<ssd:Connector name="i32_in" kind="input"><ssc:Int32/></ssd:Connector>'
+                   '<ssd:Connector name="i32_out" kind="output"><ssc:Int32/></ssd:Connector>')
+
+
+def _ssp2(tmp_path, connectors: str, version: str = "2.0"):
+    from tests.master.test_ssp_transforms import _component, _ssd
+
+    any3 = build_anytype("3.0", project_root() / "build" / "test-fmus")
+    binding = ('<ssd:ParameterBindings><ssd:ParameterBinding source="a.ssv"/></ssd:ParameterBindings>')
+    ssv = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet '
+           'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+           f'version="{version}" name="a"><ssv:Parameters>'
+           '<ssv:Parameter name="f64_in"><ssv:Float64 value="2.5"/></ssv:Parameter>'
+           '<ssv:Parameter name="i32_in"><ssv:Int32 value="-4"/></ssv:Parameter>'
+           '</ssv:Parameters></ssv:ParameterSet>')
+    connection = ('<ssd:Connection startElement="A" startConnector="i32_out" endElement="B" endConnector="i32_in">'
+                  '<ssc:IntegerMappingTransformation><ssc:MapEntry source="-4" target="9"/>'
+                  '</ssc:IntegerMappingTransformation></ssd:Connection>')
+    return _ssd(tmp_path / "v2", {"anytype3": any3},
+                _component("A", "anytype3", connectors, binding) + _component("B", "anytype3", connectors),
+                connection, version=version, files={"a.ssv": ssv})
+
+
+def test_an_ssp_2_document_with_its_typed_connectors_and_values_is_read_and_runs(tmp_path, fmus):  # noqa: F811
+    # SSP 2.0 adds Float64, Float32, Int8 ... UInt64 to connectors and parameter values (keeping 1.0's namespaces)
+    spec = load_system(_ssp2(tmp_path, SSP2_CONNECTORS))
+    assert spec.components["A"].parameters == {"f64_in": 2.5, "i32_in": -4}
+    spec.record[:] = [type(spec.record[0]).parse(n, "t") for n in ("A.f64_out", "B.i32_out")]
+    table = run(spec).table
+    assert table.column("A.f64_out").to_pylist()[0] == 2.5 and table.column("B.i32_out").to_pylist()[-1] == 9
+
+
+def test_an_ssp_2_connector_of_another_type_than_the_fmus_is_refused_naming_both(tmp_path, fmus):  # noqa: F811
+    wrong = SSP2_CONNECTORS.replace('<ssd:Connector name="i32_out" kind="output"><ssc:Int32/>',
+                                    '<ssd:Connector name="i32_out" kind="output"><ssc:Int16/>')
+    with pytest.raises(SystemDescriptionError) as err:
+        load_system(_ssp2(tmp_path, wrong))
+    assert "component 'A' connector 'i32_out' is Int16; in anytype3.fmu 'i32_out' is Int32" in err.value.problems
+
+
+def test_the_ssp_2_types_in_a_1_0_document_are_refused_by_the_1_0_schema(tmp_path, fmus):  # noqa: F811
+    with pytest.raises(SystemDescriptionError, match="fails the SSP 1.0 schema"):
+        load_system(_ssp2(tmp_path, SSP2_CONNECTORS, version="1.0"))

@@ -5,7 +5,7 @@ parse_system and the declared schema apply unchanged.
 An archive goes through the FMU archive checks (size, ratio, path traversal;
 master/fmi/archive.py) and is extracted once per process into an owned scratch
 folder. The SSD is validated against the SSP 1.0 XSD that fmpy ships, and
-external .ssv files are read with fmpy's reader (fmpy.ssp.ssd.read_ssv).
+external .ssv files are read as the inline parameter sets are.
 fmpy's SSD reader (read_ssd) is not used for the SSD itself: it opens only zip
 archives (no unpacked .ssd), drops the default experiment, the connectors'
 types and units, the unit definitions and every annotation, looks for
@@ -53,13 +53,27 @@ from ..system.names import endpoint_text, split_connection, split_endpoint
 from ..system.transforms import SEPARATOR, enum_word, parse_transform
 from ..system.transforms import type_problem as transform_problem
 from ..words import with_article
-from .xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
+from .xml import (
+    FMU_TYPE,
+    MASTER_ANNOTATION,
+    NS,
+    OSP_ANNOTATION,
+    SSD_NAME,
+    SSP2_TYPES,
+    base_unit,
+    parse_xml,
+    validated_as_1_0,
+)
 
 SSP_SUFFIXES = (".ssp", ".ssd")
-_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary", *SSP2_TYPES)
 _FMU_TYPE_OF = {"Real": REAL_TYPES, "Integer": ("Integer", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16",
                                                  "UInt32", "UInt64"),
                 "Boolean": ("Boolean",), "String": ("String",), "Enumeration": ("Enumeration",)}
+# SSP 2.0's types name one FMI type each (FMI 2.0's Real and Integer are Float64 and Int32)
+_FMU_TYPE_OF.update({t: (t,) for t in SSP2_TYPES})
+_FMU_TYPE_OF["Float64"] += ("Real",)
+_FMU_TYPE_OF["Int32"] += ("Integer",)
 
 _extracted: dict[tuple[str, float, int], Path] = {}
 _lock = threading.Lock()
@@ -474,7 +488,6 @@ class _Reader:
             components[comp].setdefault("_units", {})[pname] = value_el.get("unit")
 
     def _read_ssv(self, source: str, where: str) -> list:
-        from fmpy.ssp.ssd import read_ssv
         path = self.resolve(source, where)
         if path is None:
             return []
@@ -486,16 +499,9 @@ class _Reader:
         if problems:
             self.problems.extend(f"{where}: {source} fails the SSP 1.0 schema: {p}" for p in problems)
             return []
-        pset = read_ssv(str(path), validate=False)  # fmpy: names, types and values (as text)
-        out = []
-        for p in pset.parameters:
-            el = etree.Element(f"{{{NS['ssv']}}}{p.type}") if p.type else None
-            if el is not None and p.value is not None:
-                el.set("value", p.value)
-            if el is not None and p.unit:
-                el.set("unit", p.unit)
-            out.append((p.name, el))
-        return [out]
+        # read as an inline set is (fmpy's read_ssv knows neither SSP 2.0's types nor a value's unit for
+        # every type)
+        return [[(p.get("name"), _typed(p, "ssv")) for p in root.findall("ssv:Parameters/ssv:Parameter", NS)]]
 
     def _mapping(self, binding, where: str) -> dict[str, list] | None:
         """The binding's parameter mapping (inline, or an .ssm file): source name -> [(target name,
@@ -546,9 +552,9 @@ class _Reader:
         if kind == "Enumeration":  # an item by name: its integer is known once the FMU is (_check_fmus)
             return _Item(text or "")
         try:
-            if kind == "Real":
+            if kind == "Real" or SSP2_TYPES.get(kind) == "Real":
                 return float(text)
-            if kind == "Integer":
+            if kind == "Integer" or SSP2_TYPES.get(kind) == "Integer":
                 return int(text)
             if kind == "Boolean":
                 if text not in ("true", "false", "1", "0"):

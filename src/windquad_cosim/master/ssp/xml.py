@@ -70,7 +70,16 @@ def validated_as_1_0(root: etree._Element, kind: str, where: str) -> list[str]:
         import copy
         root = copy.deepcopy(root)
         root.set("version", "1.0")
+        for el in root.iter():  # 2.0's typed connectors and values are checked as their 1.0 kind
+            if isinstance(el.tag, str) and etree.QName(el).namespace in (SSC, SSV) \
+                    and etree.QName(el).localname in SSP2_TYPES:
+                el.tag = f"{{{etree.QName(el).namespace}}}{SSP2_TYPES[etree.QName(el).localname]}"
     return schema_problems(root, kind, where)
+
+
+# SSP 2.0's connector and parameter types over 1.0's Real and Integer
+SSP2_TYPES = {"Float64": "Real", "Float32": "Real", **{t: "Integer" for t in (
+    "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")}}
 
 
 # -- SI base units of a unit name -------------------------------------------------------
