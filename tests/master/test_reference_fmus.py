@@ -79,9 +79,9 @@ def test_fmi1_reference_fmus_agree_with_fmpy_simulate_fmu_exactly(tmp_path, name
         np.testing.assert_array_equal(table[f"m.{o}"].to_numpy(), theirs[o], err_msg=o)
 
 
-@pytest.mark.parametrize("version", ["2.0", "3.0"])
+@pytest.mark.parametrize("version", ["1.0", "2.0", "3.0"])
 def test_a_state_output_given_its_start_value_runs_as_fmpy_simulate_fmu_with_start_values(tmp_path, version):
-    # BouncingBall's h is an output with initial = exact: its start value is the ball's initial height
+    # BouncingBall's h is an output with initial = exact (in 1.0: with a start value): the initial height
     from fmpy import simulate_fmu
 
     path = fmu(version, "BouncingBall")

@@ -32,3 +32,16 @@ def test_an_output_the_fmu_calculates_is_refused_before_initialisation_naming_th
     problem = set_rule_problem("m.h", variable("output", initial), "instantiated")
     assert problem == ("m.h: 'h' is an output the FMU calculates (initial = calculated); before initialisation FMI "
                        "allows setting parameters, inputs and variables with initial = exact or approx")
+
+
+def test_fmi1_has_no_initial_a_variable_with_a_start_value_may_be_set_before_initialisation():
+    # SSP 1.0/2.0 section 5: "either causality = input or a start value for FMI 1.0"
+    with_start = ScalarVariable("h", 1, type="Real", causality="output", variability="continuous", start="1")
+    internal = ScalarVariable("v", 2, type="Real", causality="internal", variability="continuous", start="0")
+    without = ScalarVariable("y", 3, type="Real", causality="output", variability="continuous")
+    assert set_rule_problem("m.h", with_start, "instantiated", "1.0") is None
+    assert set_rule_problem("m.v", internal, "instantiated", "1.0") is None
+    assert set_rule_problem("m.y", without, "instantiated", "1.0") == (
+        "m.y: 'y' is an output without a start value; before initialisation FMI 1.0 allows setting parameters, "
+        "inputs and variables with a start value")
+    assert "FMI allows setting only parameters and inputs" in set_rule_problem("m.h", with_start, "step", "1.0")

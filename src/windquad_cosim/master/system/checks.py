@@ -69,16 +69,22 @@ def unit_finding(a: str, unit_a: str | None, b: str, unit_b: str | None) -> tupl
 SET_MODES = ("instantiated", "initialization", "step")
 
 
-def set_rule_problem(where: str, var, mode: str) -> str | None:
+def set_rule_problem(where: str, var, mode: str, version: str | None = None) -> str | None:
     """Whether FMI allows setting the variable in this mode (FMI 2.0 section
     4.2.4 / FMI 3.0 section 4.2 state tables): before initialisation mode
     parameters, inputs, and outputs and locals with initial exact or approx (a
     state's start value); in initialisation mode parameters with initial exact
     or approx and inputs; in step mode inputs and tunable parameters only.
-    Never calculated parameters or constants."""
+    Never calculated parameters or constants. FMI 1.0 (`version`), which has no `initial`: before
+    initialisation any non-constant with a start value, as SSP 1.0/2.0 section 5 reads it."""
     c, v = var.causality, var.variability
     if v == "constant":
         return f"{where}: '{var.name}' is a constant; FMI allows no set of a constant"
+    if mode == "instantiated" and version == "1.0" and c in ("output", "internal"):
+        if var.start is not None:
+            return None
+        return (f"{where}: '{var.name}' is {with_article(c)} without a start value; before initialisation FMI 1.0 "
+                "allows setting parameters, inputs and variables with a start value")
     if mode == "instantiated" and c in ("output", "local"):
         # FMI 2.0 4.2.4 / FMI 3.0: before initialisation, any non-constant with initial exact or approx
         # (a state's start value: BouncingBall's h); none declared for an output or a local is calculated
@@ -427,7 +433,7 @@ def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, 
                                 + _suggest(pname, [v for v, x in fmu.variables.items()
                                                    if x.causality in ("parameter", "input")]))
                 continue
-            rule = set_rule_problem(where, var, "instantiated")
+            rule = set_rule_problem(where, var, "instantiated", version)
             if rule:
                 problems.append(rule)
                 continue
