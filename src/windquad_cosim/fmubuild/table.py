@@ -27,6 +27,7 @@ from pathlib import Path
 from ..errors import BuildError
 
 _UNIT = re.compile(r"^\s*(.*?)\s*\[([^\]]*)\]\s*$")
+_INDEX = re.compile(r"^.*\S\[\d+(,\s*\d+)*\]$")  # e[1], A[1,2]: an array's scalar, as result files name them
 _C_NAME = re.compile(r"[^A-Za-z0-9_]")
 
 
@@ -67,9 +68,12 @@ def read_table(path: Path) -> tuple[list[str], list[str | None], list[list[float
                          "at least one more" + (f", separated by commas (this file is separated by {sep!r})"
                                                 if sep else ""))
     names, units, columns = [], [], []
-    for field, column in zip(table.schema, table.columns):
+    for i, (field, column) in enumerate(zip(table.schema, table.columns)):
         name, unit = field.name, None
-        m = _UNIT.match(name)
+        if not name.strip():  # before its cells: an empty header is most often a trailing comma
+            raise BuildError(f"{path}: column {i + 1} has no name"
+                             + (" (a trailing comma?)" if i == table.num_columns - 1 else ""))
+        m = None if _INDEX.match(name) else _UNIT.match(name)
         if m:
             name, unit = m[1], m[2] or None
         meta = field.metadata or {}

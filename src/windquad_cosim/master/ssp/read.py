@@ -5,7 +5,7 @@ parse_system and the declared schema apply unchanged.
 An archive goes through the FMU archive checks (size, ratio, path traversal;
 master/fmi/archive.py) and is extracted once per process into an owned scratch
 folder. The SSD is validated against the SSP 1.0 XSD that fmpy ships, and
-external .ssv files are read with fmpy's reader (fmpy.ssp.ssd.read_ssv).
+external .ssv files are read as the inline parameter sets are.
 fmpy's SSD reader (read_ssd) is not used for the SSD itself: it opens only zip
 archives (no unpacked .ssd), drops the default experiment, the connectors'
 types and units, the unit definitions and every annotation, looks for
@@ -50,16 +50,30 @@ from ...scratch import make_scratch
 from ..fmi.archive import check_zip
 from ..fmi.component import REAL_TYPES, refusal_of, unpack
 from ..system.names import endpoint_text, split_connection, split_endpoint
-from ..system.transforms import SEPARATOR, parse_transform
+from ..system.transforms import SEPARATOR, enum_word, parse_transform
 from ..system.transforms import type_problem as transform_problem
 from ..words import with_article
-from .xml import FMU_TYPE, MASTER_ANNOTATION, NS, OSP_ANNOTATION, SSD_NAME, base_unit, parse_xml, validated_as_1_0
+from .xml import (
+    FMU_TYPE,
+    MASTER_ANNOTATION,
+    NS,
+    OSP_ANNOTATION,
+    SSD_NAME,
+    SSP2_TYPES,
+    base_unit,
+    parse_xml,
+    validated_as_1_0,
+)
 
 SSP_SUFFIXES = (".ssp", ".ssd")
-_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary", *SSP2_TYPES)
 _FMU_TYPE_OF = {"Real": REAL_TYPES, "Integer": ("Integer", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16",
                                                  "UInt32", "UInt64"),
                 "Boolean": ("Boolean",), "String": ("String",), "Enumeration": ("Enumeration",)}
+# SSP 2.0's types name one FMI type each (FMI 2.0's Real and Integer are Float64 and Int32)
+_FMU_TYPE_OF.update({t: (t,) for t in SSP2_TYPES})
+_FMU_TYPE_OF["Float64"] += ("Real",)
+_FMU_TYPE_OF["Int32"] += ("Integer",)
 
 _extracted: dict[tuple[str, float, int], Path] = {}
 _lock = threading.Lock()
@@ -361,7 +375,13 @@ class _Reader:
         if word is None:
             self.unsupported(f"ssc:{kind}", where)
             return None
+        if word == "enum":  # item names as written, quoted where they have to be ("Option 1")
+            return " ".join(["enum", *(f"{enum_word(e.get('source') or '')}={enum_word(e.get('target') or '')}"
+                                       for e in element.findall("ssc:MapEntry", NS))])
         entries = [f"{e.get('source')}={e.get('target')}" for e in element.findall("ssc:MapEntry", NS)]
+        if kind == "BooleanMappingTransformation":  # xs:boolean: 1 and 0 are true and false too
+            words = {"1": "true", "0": "false"}
+            entries = ["=".join(words.get(v.strip(), v.strip()) for v in e.split("=", 1)) for e in entries]
         if any(" " in e for e in entries):
             self.unsupported(f"ssc:{kind} of a value with a space in it", where)
             return None
@@ -443,6 +463,12 @@ class _Reader:
             rest = pname[len(comp) + 1:] if comp is not None else ""
             if comp is None and any(pname.startswith(c + ".") for c in self.refused):
                 return  # its component's problem is already reported
+            head = pname.partition(".")[0]
+            if comp is None and "." in pname and _close(head, components):  # a typo, not the system's own
+                self.problems.append(f"{where}: parameter '{pname}': no component '{head}'"
+                                     + _close(head, components) + " (a system's binding names "
+                                     "'component.parameter')")
+                return
             if comp is None:
                 self.unsupported(f"parameter '{pname}' for the system's own connectors "
                                  "(expected 'component.parameter')", where)
@@ -462,7 +488,6 @@ class _Reader:
             components[comp].setdefault("_units", {})[pname] = value_el.get("unit")
 
     def _read_ssv(self, source: str, where: str) -> list:
-        from fmpy.ssp.ssd import read_ssv
         path = self.resolve(source, where)
         if path is None:
             return []
@@ -474,16 +499,9 @@ class _Reader:
         if problems:
             self.problems.extend(f"{where}: {source} fails the SSP 1.0 schema: {p}" for p in problems)
             return []
-        pset = read_ssv(str(path), validate=False)  # fmpy: names, types and values (as text)
-        out = []
-        for p in pset.parameters:
-            el = etree.Element(f"{{{NS['ssv']}}}{p.type}") if p.type else None
-            if el is not None and p.value is not None:
-                el.set("value", p.value)
-            if el is not None and p.unit:
-                el.set("unit", p.unit)
-            out.append((p.name, el))
-        return [out]
+        # read as an inline set is (fmpy's read_ssv knows neither SSP 2.0's types nor a value's unit for
+        # every type)
+        return [[(p.get("name"), _typed(p, "ssv")) for p in root.findall("ssv:Parameters/ssv:Parameter", NS)]]
 
     def _mapping(self, binding, where: str) -> dict[str, list] | None:
         """The binding's parameter mapping (inline, or an .ssm file): source name -> [(target name,
@@ -528,13 +546,15 @@ class _Reader:
             self.problems.append(f"{where} has no value")
             return None
         kind, text = self.local(el), el.get("value")
-        if kind in ("Enumeration", "Binary"):
-            self.unsupported(f"an {kind} value", where)
+        if kind == "Binary":
+            self.unsupported(f"a {kind} value", where)
             return None
+        if kind == "Enumeration":  # an item by name: its integer is known once the FMU is (_check_fmus)
+            return _Item(text or "")
         try:
-            if kind == "Real":
+            if kind == "Real" or SSP2_TYPES.get(kind) == "Real":
                 return float(text)
-            if kind == "Integer":
+            if kind == "Integer" or SSP2_TYPES.get(kind) == "Integer":
                 return int(text)
             if kind == "Boolean":
                 if text not in ("true", "false", "1", "0"):
@@ -670,6 +690,9 @@ class _Reader:
                 if not self._same_unit(unit, var.unit):
                     self.problems.append(f"{where} has unit '{unit}'; {fmu.path.name} declares '{var.unit}' "
                                          "(unit conversion is not supported)")
+            for pname, value in comp["parameters"].items():
+                if isinstance(value, _Item):
+                    comp["parameters"][pname] = self._item_value(name, pname, value, have.get(pname), fmu.path.name)
             for pname, unit in comp.pop("_units", {}).items():
                 var = have.get(pname)
                 if var is not None and not self._same_unit(unit, var.unit):
@@ -677,8 +700,32 @@ class _Reader:
                                          f"{fmu.path.name} declares '{var.unit}' (unit conversion is not supported)")
 
 
+    def _item_value(self, comp: str, pname: str, item: "_Item", var, fmu: str) -> int | None:
+        """An ssv:Enumeration value (an item's name) as the integer of that item of the FMU's enumeration."""
+        where = f"component '{comp}' parameter '{pname}'"
+        if var is None:
+            self.problems.append(f"{where}: {fmu} has no variable '{pname}'")
+            return None
+        items = {i.name: int(i.value) for i in getattr(getattr(var, "declaredType", None), "items", None) or ()}
+        if var.type != "Enumeration":
+            self.problems.append(f"{where}: an Enumeration value ('{item.name}'); in {fmu} '{pname}' is {var.type}")
+        elif item.name not in items:
+            self.problems.append(f"{where}: '{item.name}' is not an item of its enumeration in {fmu} "
+                                 f"(its items: {', '.join(items)})")
+        return items.get(item.name)
+
+
+class _Item:
+    """An ssv:Enumeration value: an item of the FMU's enumeration, by name."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+
 def _value_type(value) -> str:
     """The FMI 2.0 type name of a parameter value read from an SSV (for a transformation's check)."""
+    if isinstance(value, _Item):
+        return "Enumeration"
     return "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else \
         "Real" if isinstance(value, float) else "String"
 

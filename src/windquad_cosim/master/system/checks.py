@@ -11,6 +11,7 @@ import re
 from dataclasses import dataclass, field
 
 from ...errors import SystemDescriptionError
+from ..fmi import capability
 from ..fmi import types as fmitypes
 from ..fmi.component import UnpackedFmu, element_count, is_array, refusal_of, unpack
 from ..words import with_article
@@ -68,15 +69,29 @@ def unit_finding(a: str, unit_a: str | None, b: str, unit_b: str | None) -> tupl
 SET_MODES = ("instantiated", "initialization", "step")
 
 
-def set_rule_problem(where: str, var, mode: str) -> str | None:
+def set_rule_problem(where: str, var, mode: str, version: str | None = None) -> str | None:
     """Whether FMI allows setting the variable in this mode (FMI 2.0 section
     4.2.4 / FMI 3.0 section 4.2 state tables): before initialisation mode
-    parameters and inputs with a start value; in initialisation mode those
-    with initial exact or approx and inputs; in step mode inputs and tunable
-    parameters only. Never outputs, locals, calculated parameters or constants."""
+    parameters, inputs, and outputs and locals with initial exact or approx (a
+    state's start value); in initialisation mode parameters with initial exact
+    or approx and inputs; in step mode inputs and tunable parameters only.
+    Never calculated parameters or constants. FMI 1.0 (`version`), which has no `initial`: before
+    initialisation any non-constant with a start value, as SSP 1.0/2.0 section 5 reads it."""
     c, v = var.causality, var.variability
     if v == "constant":
         return f"{where}: '{var.name}' is a constant; FMI allows no set of a constant"
+    if mode == "instantiated" and version == "1.0" and c in ("output", "internal"):
+        if var.start is not None:
+            return None
+        return (f"{where}: '{var.name}' is {with_article(c)} without a start value; before initialisation FMI 1.0 "
+                "allows setting parameters, inputs and variables with a start value")
+    if mode == "instantiated" and c in ("output", "local"):
+        # FMI 2.0 4.2.4 / FMI 3.0: before initialisation, any non-constant with initial exact or approx
+        # (a state's start value: BouncingBall's h); none declared for an output or a local is calculated
+        if getattr(var, "initial", None) in ("exact", "approx"):
+            return None
+        return (f"{where}: '{var.name}' is {with_article(c)} the FMU calculates (initial = calculated); before "
+                "initialisation FMI allows setting parameters, inputs and variables with initial = exact or approx")
     if c not in ("parameter", "structuralParameter", "input"):
         return (f"{where}: '{var.name}' is a{'n' if c[0] in 'aeiou' else ''} {c}; FMI allows setting only "
                 "parameters and inputs")
@@ -201,6 +216,7 @@ def check_report(spec: SystemSpec) -> CheckReport:
     report = CheckReport()
     problems = report.problems
     fmus = report.fmus = _unpacked(spec, problems)
+    problems.extend(_once_per_process(fmus))
     spec = report.spec = without_dropped(spec, fmus)
     report.notes = list(spec.dropped)
     driven = _check_connections(spec, fmus, problems, report.warnings)
@@ -216,6 +232,19 @@ def check_system(spec: SystemSpec) -> tuple[list[str], dict[str, UnpackedFmu]]:
     """Return (problems, unpacked FMUs by component); problems is empty when the system can run."""
     report = check_report(spec)
     return report.problems, report.fmus
+
+
+def _once_per_process(fmus: dict[str, UnpackedFmu]) -> list[str]:
+    """Components that would be instances of one library of an FMU that declares
+    canBeInstantiatedOnlyOncePerProcess (one file is extracted, and its library loaded, once)."""
+    users: dict[object, list[str]] = {}
+    for name, fmu in fmus.items():
+        if capability(fmu, "canBeInstantiatedOnlyOncePerProcess"):
+            users.setdefault(fmu.directory, []).append(name)
+    return [f"components {', '.join(repr(n) for n in names)}: {fmus[names[0]].path.name} declares "
+            "canBeInstantiatedOnlyOncePerProcess = true: FMI allows one instance of it per process, "
+            f"and these would be {len(names)} instances of it"
+            for names in users.values() if len(names) > 1]
 
 
 def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
@@ -247,6 +276,10 @@ def _unpacked(spec: SystemSpec, problems: list[str]) -> dict[str, UnpackedFmu]:
                 or comp.step_multiple < 1:
             problems.append(f"component '{name}': step_multiple must be a positive integer, "
                             f"got {comp.step_multiple!r}")
+            continue
+        if fmu.md.fmiVersion == "1.0" and isinstance(comp.relative_tolerance, float):  # never silently dropped
+            problems.append(f"component '{name}': relative_tolerance = {comp.relative_tolerance:g}: {fmu.path.name} "
+                            "is FMI 1.0, whose co-simulation has no tolerance argument (leave it out, or \"none\")")
             continue
         fmus[name] = fmu
     return fmus
@@ -334,7 +367,8 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
             if problem:
                 problems.append(f"connection {conn}: type {src.type} does not match {dst.type}: {problem}")
         if conn.transform is not None:
-            problem = transform_problem(conn.transform, dst.type, f"connection {conn}")
+            problem = transform_problem(conn.transform, dst.type, f"connection {conn}") \
+                or _enum_items_problem(conn, src, dst)
             if problem:
                 problems.append(problem)
         n_src = endpoint_size(spec, fmus, conn.source)
@@ -348,6 +382,21 @@ def _check_connections(spec: SystemSpec, fmus: dict[str, UnpackedFmu], problems:
             warnings.append(f"connection {conn}: {finding[1]}")
     _check_aliased_inputs(spec, fmus, driven, problems)
     return driven
+
+
+def _enum_items_problem(conn, src, dst) -> str | None:
+    """An enumeration mapping names items of the source's and the target's enumerations: one that
+    is not an item would never match (or never be given) and the entry would be dropped unseen."""
+    if conn.transform.kind != "enum":
+        return None
+    for end, var, names in ((conn.source, src, [s for s, _ in conn.transform.table]),
+                            (conn.target, dst, [t for _, t in conn.transform.table])):
+        items = [i.name for i in getattr(getattr(var, "declaredType", None), "items", None) or ()]
+        for name in names:
+            if name not in items:
+                return (f"connection {conn}: '{name}' is not an item of {end}'s enumeration "
+                        f"(its items: {', '.join(items) or 'none'})")
+    return None
 
 
 def _check_aliased_inputs(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, problems: list[str]) -> None:
@@ -384,7 +433,7 @@ def _check_values(spec: SystemSpec, fmus: dict[str, UnpackedFmu], driven: dict, 
                                 + _suggest(pname, [v for v, x in fmu.variables.items()
                                                    if x.causality in ("parameter", "input")]))
                 continue
-            rule = set_rule_problem(where, var, "instantiated")
+            rule = set_rule_problem(where, var, "instantiated", version)
             if rule:
                 problems.append(rule)
                 continue
