@@ -14,7 +14,7 @@ from tests.support.cli_run import windquad
 from windquad_cosim.campaign.benchmark import benchmark_entries, read_benchmark
 from windquad_cosim.campaign.controllers import controller_setting
 from windquad_cosim.paths import project_root
-from windquad_cosim.study.benchmark import interval
+from windquad_cosim.study.benchmark import Campaign, interval, scenario_table
 
 EXPERIMENTS = project_root() / "experiments"
 SHIPPED = EXPERIMENTS / "controller_benchmark.toml"
@@ -53,6 +53,22 @@ def test_a_controller_with_values_of_its_own_gets_a_campaign_of_its_own_per_scen
     dryden = next(e for e in own if e.scenario.name == "dryden")
     assert len(dryden.experiment.runs) == 3
     assert dryden.experiment.runs[0].spec.components["controller"].parameters["K_p_x"] == 2.0
+
+
+def test_a_controller_that_fails_a_seed_ranks_after_every_controller_that_completed_all_its_runs(tmp_path):
+    """Its mean is over the seeds it survived: failing the hard seeds must not rank it first."""
+    import pandas as pd
+
+    rows = [("steady", s, "completed", 0.30 + 0.01 * s) for s in range(4)]
+    rows += [("lucky", s, "completed" if s < 2 else "diverged", 0.10 if s < 2 else math.nan) for s in range(4)]
+    rows += [("good", s, "completed", 0.20) for s in range(4)]
+    pd.DataFrame(rows, columns=["controller.fmu", "wind.seed", "status", "rms_pos_error_ss"]).assign(
+        max_pos_error_ss=1.0).to_parquet(tmp_path / "runs.parquet")
+    (tmp_path / "manifest.json").write_text("{}")
+    table = scenario_table([Campaign("kinematic", "dryden", "turbulence", tmp_path)])
+    assert table["controller"].tolist() == ["good", "steady", "lucky"]
+    assert table["rank"].tolist() == [1, 2, 3] and table["failed"].tolist() == [0, 0, 2]
+    assert table.loc[2, "rms_pos_error_ss"] == pytest.approx(0.10)  # the mean it has, shown, not ranked on
 
 
 @pytest.mark.slow

@@ -61,7 +61,8 @@ def controller_names(runs: pd.DataFrame, manifest: dict) -> pd.Series:
 
 def scenario_table(campaigns: list[Campaign]) -> pd.DataFrame:
     """One row per controller: mean, interval and n of each ranked metric, the means of
-    the others, completed and failed counts; sorted by the mean RMS error (rank 1 first)."""
+    the others, completed and failed counts; sorted by the mean RMS error (rank 1 first), a
+    controller with a failed run after every controller without one."""
     rows = []
     for c in campaigns:
         runs = pd.read_parquet(c.directory / "runs.parquet")
@@ -81,7 +82,10 @@ def scenario_table(campaigns: list[Campaign]) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     if table.empty:
         return table
-    table = table.sort_values("rms_pos_error_ss", na_position="last", kind="stable").reset_index(drop=True)
+    # a controller that lost runs ranks after every one that completed all of its own: its mean is over
+    # the runs it survived, which are the easy seeds when it fails the hard ones
+    table = table.assign(_lost=table["failed"] > 0).sort_values(
+        ["_lost", "rms_pos_error_ss"], na_position="last", kind="stable").drop(columns="_lost").reset_index(drop=True)
     table.insert(0, "rank", range(1, len(table) + 1))
     return table
 
@@ -128,7 +132,9 @@ def write_benchmark_report(directory: Path, name: str, campaigns: list[Campaign]
     blocks: list[Block] = [
         Heading(1, f"Controller benchmark: {name}"),
         Para("Every controller over the paper's scenarios. Per plant and scenario, the controllers are ranked by "
-             "the mean RMS position error after the transient (`rms_pos_error_ss`); beside it the largest error "
+             "the mean RMS position error after the transient (`rms_pos_error_ss`), a controller with a failed run "
+             "(diverged, timed out, ...) after every controller that completed all of its runs, since its means "
+             "are over the runs it completed; beside it the largest error "
              "after the transient (`max_pos_error_ss`), each as the mean ± the half-width of its 95 % interval "
              f"over the seeds (Student's t; the turbulence scenario has {seeds} seeds, the others one run, so "
              "no interval) and, where there are seeds, the worst seed's RMS error, then the control effort (RMS "
