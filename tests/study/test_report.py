@@ -204,3 +204,17 @@ def test_cli_report(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as stopped:
         run()
     assert stopped.value.code != 0 and "runs.parquet" in capsys.readouterr().err
+
+
+def test_a_comparison_cell_says_how_many_of_its_runs_failed_and_takes_the_median_of_the_others():
+    """A controller that diverges in a condition shows the median of the runs it completed, and says
+    how many it lost, rather than looking as good as one that completed them all."""
+    from windquad_cosim.study.report import comparison_table
+
+    runs = pd.DataFrame({"controller.fmu": ["build/a.fmu"] * 4 + ["build/b.fmu"] * 4,
+                         "wind.w0_x": [0.0, 0.0, 3.0, 3.0] * 2,
+                         "status": ["completed"] * 3 + ["diverged"] + ["completed"] * 2 + ["diverged"] * 2,
+                         "rms_pos_error": [0.1, 0.3, 0.5, np.nan, 0.2, 0.4, np.nan, np.nan]})
+    columns, rows = comparison_table(runs, "controller.fmu", ["wind.w0_x"], "rms_pos_error")
+    assert columns == ["w0_x=0", "w0_x=3"]
+    assert rows == [["a", "0.2", "0.5 (1 of 2 failed)"], ["b", "0.3", "- (2 of 2 failed)"]]

@@ -366,27 +366,50 @@ def _failed_runs(c: _Campaign) -> list[Block]:
 
 def _comparison_sections(c: _Campaign) -> list[Block]:
     """A swept FMU (a controller comparison): one table per metric, FMU x condition."""
-    done = c.done
+    runs = c.runs
     blocks: list[Block] = []
     for key in [k for k in c.swept if k.endswith(".fmu")]:
-        conditions = [k for k in c.swept if k != key and k in done.columns]
+        conditions = [k for k in c.swept if k != key and k in runs.columns]
         title = "the controllers" if key == "controller.fmu" else key
         blocks.append(Heading(2, f"Comparison of {title}"))
         blocks.append(Para("Completed runs; one row per FMU (by its name), one column per condition: a "
                            "combination of the other swept values" +
                            (f" ({', '.join(f'`{k}`' for k in conditions)})" if conditions else "") +
-                           "; the median when a condition has several runs."))
-        label = done.apply(condition_label, axis=1, args=(conditions,)) if conditions else \
-            pd.Series("all", index=done.index)
-        table = done.assign(_condition=label, _fmu=done[key].map(fmu_name))
-        for metric in [m for m in COMPARISON_METRICS if m in done.columns]:
-            pivot = table.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median",
-                                      sort=False)
+                           "; the median when a condition has several runs. A cell says how many of its runs "
+                           "did not complete: its median is over the others."))
+        for metric in [m for m in COMPARISON_METRICS if m in runs.columns]:
+            columns, rows = comparison_table(runs, key, conditions, metric)
             blocks.append(Heading(3, labelled(metric, c.units)))
-            blocks.append(Table(["controller" if key == "controller.fmu" else key] + [str(c) for c in pivot.columns],
-                                [[str(i)] + [fmt(v) for v in r] for i, r in zip(pivot.index, pivot.to_numpy())],
-                                [False] + [True] * len(pivot.columns)))
+            blocks.append(Table(["controller" if key == "controller.fmu" else key] + columns, rows,
+                                [False] + [True] * len(columns)))
     return blocks
+
+
+def comparison_table(runs: pd.DataFrame, key: str, conditions: list[str], metric: str
+                     ) -> tuple[list[str], list[list[str]]]:
+    """(the conditions, one row per FMU of key: its name, then per condition the metric's median
+    over the completed runs and how many of the condition's runs did not complete)."""
+    label = runs.apply(condition_label, axis=1, args=(conditions,)) if conditions else \
+        pd.Series("all", index=runs.index)
+    table = runs.assign(_condition=label, _fmu=runs[key].map(fmu_name),
+                        _failed=(runs["status"] != "completed").astype(int))
+    failed = table.pivot_table(index="_fmu", columns="_condition", values="_failed", aggfunc=["sum", "count"],
+                               sort=False)
+    done = table[table["status"] == "completed"]
+    pivot = done.pivot_table(index="_fmu", columns="_condition", values=metric, aggfunc="median", sort=False) \
+        if len(done) else pd.DataFrame()
+    pivot = pivot.reindex(index=failed.index, columns=failed["sum"].columns)
+    rows = [[str(i)] + [_median_cell(pivot.at[i, col], failed.at[i, ("sum", col)], failed.at[i, ("count", col)])
+                        for col in pivot.columns] for i in pivot.index]
+    return [str(col) for col in pivot.columns], rows
+
+
+def _median_cell(value, failed, runs) -> str:
+    """A comparison cell: the median of the completed runs, and how many of the cell's runs failed."""
+    if is_missing(runs) or not runs:
+        return "-"  # no run in that combination
+    lost = int(failed)
+    return fmt(value) + (f" ({lost} of {int(runs)} failed)" if lost else "")
 
 
 def _metrics_section(c: _Campaign) -> list[Block]:
