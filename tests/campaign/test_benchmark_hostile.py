@@ -5,6 +5,7 @@ refused (or said) before any run."""
 
 from __future__ import annotations
 
+import re
 import shutil
 
 import pytest
@@ -71,3 +72,16 @@ def test_a_short_form_without_stop_time_writes_its_report_saying_the_experiments
     out = windquad("benchmark", path, "--short", "--out-dir", tmp_path / "out", "--workers", "1")
     assert out.returncode == 0, out.stderr
     assert "its experiment's stop_time" in (tmp_path / "out" / "b_short" / "benchmark.md").read_text()
+
+
+@pytest.mark.parametrize("short, says", [
+    ('plants = ["kinematc"]', "short.plants: 'kinematc' is not a plant of benchmark.plants (kinematic)"),
+    ('plants = "kinematic"', "short.plants must be a list of plant names"),
+    ("set = 5", "short.set must be a table of comp.param = value, got 5"),
+    ("seeds = -1", "short.seeds must be a positive integer, got -1"),
+    ('seeds = "3"', "short.seeds must be a positive integer, got '3'"),
+])
+def test_a_short_form_with_a_bad_plant_set_or_seeds_is_refused_naming_the_key(tmp_path, short, says):
+    path = bench(tmp_path, f'[short]\nstop_time = 2.0\n{short}\n[[scenario]]\nname = "a"\n')
+    with pytest.raises(SystemDescriptionError, match=re.escape(says)):
+        read_benchmark(path)

@@ -111,11 +111,31 @@ def read_benchmark(path: Path | str) -> Benchmark:
         problems.append("[short] must be a table (seeds, plants, stop_time, set)")
     elif stop is not None and (isinstance(stop, bool) or not isinstance(stop, (int, float)) or not stop > 0):
         problems.append(f"short.stop_time must be a positive number of seconds, got {stop!r}")
+    if isinstance(short, dict):
+        problems += _short_problems(short, plants)
     if problems:
         raise SystemDescriptionError(problems, str(path))
     return Benchmark(name=str(head.get("name", path.stem)), source=path, controllers=list(controllers),
                      seeds=seeds, plants={k: (path.parent / v).resolve() for k, v in plants.items()},
                      scenarios=scenarios, short=dict(raw.get("short") or {}))
+
+
+def _short_problems(short: dict, plants: dict) -> list[str]:
+    """[short]'s seeds, plants and set, checked here: they are used only after every campaign
+    is built, where a wrong type would end in a traceback."""
+    problems = []
+    seeds = short.get("seeds", 3)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        problems.append(f"short.seeds must be a positive integer, got {seeds!r}")
+    names = short.get("plants", list(plants))
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        problems.append(f"short.plants must be a list of plant names (of benchmark.plants), got {names!r}")
+    else:
+        problems += [f"short.plants: {n!r} is not a plant of benchmark.plants ({', '.join(plants)})"
+                     for n in names if n not in plants]
+    if not isinstance(short.get("set", {}), dict):
+        problems.append(f"short.set must be a table of comp.param = value, got {short['set']!r}")
+    return problems
 
 
 def _with_values(data: dict, values: dict[str, Any]) -> dict:
