@@ -73,6 +73,21 @@ def _same_value(a: Any, b: Any) -> bool:
     return a == b
 
 
+def match_run_id(known: list[str], rid: str) -> tuple[str, str | None]:
+    """The one id of `known` that `rid` is a prefix of, or a problem naming what it matched:
+    nothing, several runs (named, so that the user can type more of the one meant), or every
+    run (an empty id)."""
+    if not rid.strip():
+        return "", "an empty run id (it would match every run)"
+    found = [k for k in known if k.startswith(rid)]
+    if len(found) == 1:
+        return found[0], None
+    if not found:
+        return "", f"no run with id {rid!r}"
+    shown = ", ".join(sorted(found)[:8]) + (", ..." if len(found) > 8 else "")
+    return "", f"{len(found)} runs start with {rid!r} ({shown}): give more of the id"
+
+
 class ResultsFolder:
     """A campaign's results folder; see the module docstring."""
 
@@ -191,18 +206,15 @@ class ResultsFolder:
         known = self.run_ids()
         out, problems = [], []
         for rid in run_ids:
-            rid = str(rid)
-            if not rid.strip():
-                problems.append("an empty run id (it would match every run)")
-                continue
-            found = [k for k in known if k.startswith(rid)]
-            if len(found) == 1:
-                out.append(found[0])
+            found, problem = match_run_id(known, str(rid))
+            if problem:
+                problems.append(problem)
             else:
-                problems.append(f"{'no run' if not found else f'{len(found)} runs'} with id {rid!r}")
+                out.append(found)
         if problems:
             some = ", ".join(known[:5]) + (", ..." if len(known) > 5 else "")
-            raise ResultsError(f"{self.runs_path}: " + "; ".join(problems) + (f" (ids: {some})" if known else ""))
+            unknown = known and any(p.startswith("no run") for p in problems)  # an ambiguous one names its own
+            raise ResultsError(f"{self.runs_path}: " + "; ".join(problems) + (f" (ids: {some})" if unknown else ""))
         return list(dict.fromkeys(out))
 
     def row(self, run_id: str) -> dict[str, Any]:

@@ -12,7 +12,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from ..campaign.metrics import METRIC_NAMES
-from ..campaign.results_folder import ResultsFolder
+from ..campaign.results_folder import ResultsFolder, match_run_id
 from ..errors import StudyError
 from .document import DPI, fmt
 from .figures import fmu_name, overlay_figure, run_figure
@@ -27,10 +27,10 @@ def read_runs(results_dir: Path) -> pd.DataFrame:
 
 
 def resolve_id(runs: pd.DataFrame, rid: str, where: Path) -> str:
-    found = [r for r in runs["run_id"] if r.startswith(rid)]
-    if len(found) != 1:
-        raise StudyError(f"{where}/runs.parquet: {'no run' if not found else f'{len(found)} runs'} with id {rid!r}")
-    return found[0]
+    found, problem = match_run_id(list(runs["run_id"]), rid)
+    if problem:
+        raise StudyError(f"{where}/runs.parquet: {problem}")
+    return found
 
 
 def choose_runs(runs: pd.DataFrame, ids: list[str], best: str | None = None, worst: str | None = None,
@@ -42,10 +42,14 @@ def choose_runs(runs: pd.DataFrame, ids: list[str], best: str | None = None, wor
     for metric, ascending in ((best, True), (worst, False)):
         if metric is None:
             continue
-        if metric not in runs.columns:
+        if metric not in runs.columns or not pd.api.types.is_numeric_dtype(runs[metric]):
             raise StudyError(f"{where}/runs.parquet has no metric {metric!r} (metrics: "
                              f"{', '.join(m for m in METRIC_NAMES if m in runs.columns)})")
         ranked = done[pd.to_numeric(done[metric], errors="coerce").notna()]
+        if ranked.empty and not done.empty:  # not the first run in their place, as if it were the best
+            raise StudyError(f"{where}/runs.parquet: {metric} has no value in any of the {len(done)} completed "
+                             "runs (nan: its window is empty or a variable it needs was not recorded; "
+                             "docs/metrics.md)")
         chosen += ranked.sort_values(metric, ascending=ascending, kind="stable")["run_id"].head(count).tolist()
     if not chosen:
         if done.empty:

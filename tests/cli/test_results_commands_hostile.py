@@ -1,0 +1,115 @@
+"""A hostile review of the commands a user runs on results: a metric no run has a value of,
+a campaign compared with one of its own runs, an id prefix several runs share, a folder
+that is no campaign's, a campaign where every run failed. Each is an answer the user can
+act on (the right exit code, the runs named, no warning on the console), never a silent
+guess."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from tests.support import damaged_folders as dmg
+from windquad_cosim.campaign.experiment import load_experiment
+from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
+from windquad_cosim.cli.main import main
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="windquad")
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory, built_fmus) -> Path:
+    """Three runs of 2 s: shorter than the 5 s transient, so rms_pos_error_ss is NaN in each."""
+    for model in ("plant", "wind", "reference", "controller"):
+        built_fmus[(model, "2.0")]
+    return dmg.run_small_campaign(tmp_path_factory.mktemp("hostile"))
+
+
+@pytest.fixture(scope="module")
+def ids(campaign) -> list[str]:
+    return pd.read_parquet(campaign / "runs.parquet").run_id.tolist()
+
+
+@pytest.mark.parametrize("choice", ["--best", "--worst"])
+def test_plot_by_a_metric_no_completed_run_has_a_value_of_is_refused_not_the_first_run_drawn(campaign, tmp_path,
+                                                                                              choice):
+    assert pd.read_parquet(campaign / "runs.parquet").rms_pos_error_ss.isna().all()
+    result = invoke("plot", campaign, choice, "rms_pos_error_ss", "--out", tmp_path / "best.png")
+    assert result.exit_code == 1, result.output
+    assert "rms_pos_error_ss has no value in any of the 3 completed runs" in result.output
+    assert not (tmp_path / "best.png").exists()
+
+
+def test_plot_by_a_column_that_is_no_metric_is_refused(campaign, tmp_path):
+    result = invoke("plot", campaign, "--best", "status", "--out", tmp_path / "best.png")
+    assert result.exit_code == 1 and "has no metric 'status'" in result.output, result.output
+
+
+def test_a_campaign_compared_with_one_of_its_own_runs_has_no_provenance_difference(campaign, ids):
+    result = invoke("compare", campaign, f"{campaign}:{ids[0]}")
+    assert result.exit_code == 0, result.output
+    assert "1 shared points, 2 runs only in A, 0 only in B" in result.output
+    assert "provenance: the same FMUs, master settings, versions and overrides" in result.output, result.output
+
+
+def test_compare_with_a_folder_that_is_no_campaigns_results_is_a_usage_error(campaign, tmp_path):
+    (tmp_path / "empty").mkdir()
+    for a, b in ((tmp_path / "empty", campaign), (campaign, tmp_path / "empty")):
+        result = invoke("compare", a, b)
+        assert result.exit_code == 2, result.output
+        assert "empty has no runs.parquet: is it a campaign's results folder?" in result.output
+
+
+@pytest.fixture(scope="module")
+def seventeen(tmp_path_factory, campaign) -> Path:
+    """Seventeen runs of 0.2 s: two of them share at least their first hex digit."""
+    folder = tmp_path_factory.mktemp("seventeen")
+    path = folder / "seventeen.toml"
+    path.write_text(f'extends = "{dmg.STRAIGHT}"\n[campaign]\nname = "seventeen"\n[master]\nstop_time = 0.2\n'
+                    f'[design]\nmethod = "grid"\n[design.values]\n"wind.w0_x" = {[float(i) for i in range(17)]}\n')
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=folder / "results", workers=1,
+                                                                 progress=False))
+    assert result.counts == {"completed": 17}
+    return result.directory
+
+
+def test_an_id_prefix_several_runs_share_names_the_runs_it_matches(seventeen, tmp_path):
+    ids = pd.read_parquet(seventeen / "runs.parquet").run_id.tolist()
+    prefix = max((a[:n] for a in ids for b in ids if a != b
+                  for n in [next(i for i, (x, y) in enumerate(zip(a, b)) if x != y)]), key=len)
+    assert prefix  # 17 ids, 16 first digits
+    matching = [i for i in ids if i.startswith(prefix)]
+    assert len(matching) >= 2
+    for args in (["plot", seventeen, prefix, "--out", tmp_path / "p.png"],
+                 ["export", seventeen, "--runs", prefix, "--out", tmp_path / "e"],
+                 ["rerun", seventeen, prefix],
+                 ["compare", f"{seventeen}:{prefix}", f"{seventeen}:{ids[0]}"]):
+        result = invoke(*args)
+        assert result.exit_code == 1, result.output
+        assert f"{len(matching)} runs start with {prefix!r} ({', '.join(sorted(matching))})" in result.output, \
+            (args, result.output)
+    assert not (tmp_path / "p.png").exists() and not (tmp_path / "e").exists()
+
+
+def test_an_empty_run_id_to_plot_is_refused_as_matching_every_run(campaign, tmp_path):
+    result = invoke("plot", campaign, "", "--out", tmp_path / "p.png")
+    assert result.exit_code == 1 and "an empty run id (it would match every run)" in result.output, result.output
+
+
+def test_accuracy_of_a_campaign_where_every_run_failed_warns_nothing(tmp_path, built_fmus):
+    path = dmg.small_campaign_file(tmp_path, "diverged", extra="divergence_limit = 0.001\n")
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "results", workers=1,
+                                                                 progress=False))
+    assert result.counts == {"diverged": 3}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a warning would reach the console
+        out = invoke("accuracy", result.directory)
+    assert out.exit_code == 0, out.output
+    assert "Warning" not in out.output
+    assert (result.directory / "accuracy.png").stat().st_size > 0
