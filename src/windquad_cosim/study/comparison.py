@@ -70,12 +70,13 @@ class Comparison:
 def parse_side(text: str) -> Side:
     """DIR or DIR:RUN_ID."""
     path = Path(text)
-    if path.is_dir():
-        return Side(path)
     folder, sep, rid = text.rpartition(":")
-    if sep and Path(folder).is_dir() and rid:
-        return Side(Path(folder), rid)
-    raise StudyError(f"{text}: neither a campaign's results folder nor FOLDER:RUN_ID")
+    side = Side(path) if path.is_dir() else Side(Path(folder), rid) if sep and Path(folder).is_dir() and rid else None
+    if side is None:
+        raise StudyError(f"{text}: neither a campaign's results folder nor FOLDER:RUN_ID")
+    if not (side.results_dir / "runs.parquet").is_file():  # as every other command's RESULTS_DIR (cli/options.py)
+        raise StudyError(f"{side.results_dir} has no runs.parquet: is it a campaign's results folder?")
+    return side
 
 
 def _parameter_columns(runs: pd.DataFrame) -> list[str]:
@@ -222,8 +223,11 @@ def compare(a: Side, b: Side, on: list[str] | None = None) -> Comparison:
         vb = pd.to_numeric(joined[f"{m}_b"], errors="coerce")
         table[f"{m}_a"], table[f"{m}_b"], table[f"{m}_diff"] = va.to_numpy(), vb.to_numpy(), (vb - va).to_numpy()
     pairs = list(zip(joined["run_id_a"], joined["run_id_b"]))
-    pa_ = _run_provenance(a.results_dir, a.run_id) if a.run_id else _campaign_provenance(a.results_dir)
-    pb_ = _run_provenance(b.results_dir, b.run_id) if b.run_id else _campaign_provenance(b.results_dir)
+    # one kind on both sides: a run's provenance holds every effective value and master setting, a
+    # campaign's only what its experiment set, so a campaign against a run would differ in every key
+    both_runs = bool(a.run_id and b.run_id)
+    pa_ = _run_provenance(a.results_dir, a.run_id) if both_runs else _campaign_provenance(a.results_dir)
+    pb_ = _run_provenance(b.results_dir, b.run_id) if both_runs else _campaign_provenance(b.results_dir)
     constant: dict[str, tuple[str, str]] = {}
     if not (a.run_id and b.run_id):  # parameters constant on each side that differ
         for c in [c for c in _parameter_columns(ra) if c in rb.columns and c not in keys]:
