@@ -327,8 +327,10 @@ def plot_errors(errors: pd.DataFrame, orders: pd.DataFrame, path: Path | str,
         ax.set_ylabel("difference to the monolithic reference [m]")
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
-        # below the panel, outside the curves: its own, as each curve's fitted order p is the panel's
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, frameon=False)
+        # below the panel, outside the curves: its own, as each curve's fitted order p is the panel's;
+        # none without a completed run (matplotlib would warn on the console that it has no entry)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, frameon=False)
     fig.suptitle("Co-simulation against the monolithic reference: convergence in the step")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
