@@ -113,3 +113,13 @@ def test_accuracy_of_a_campaign_where_every_run_failed_warns_nothing(tmp_path, b
     assert out.exit_code == 0, out.output
     assert "Warning" not in out.output
     assert (result.directory / "accuracy.png").stat().st_size > 0
+
+
+def test_an_output_outside_a_campaign_leaves_nothing_beside_it_but_what_was_asked(campaign, ids, tmp_path):
+    """The atomic writes' hidden .tmp folder belongs to a results folder, not to the user's own."""
+    result = invoke("simulate", dmg.STRAIGHT, "--stop-time", "0.2", "-q", "--out", tmp_path / "s.parquet")
+    assert result.exit_code == 0, result.output
+    assert invoke("rerun", campaign, ids[0], "-q", "--out", tmp_path / "r.parquet").exit_code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.parquet", "s.parquet"]
+    assert invoke("export", campaign, "--format", "csv", "--out", tmp_path / "e").exit_code == 0
+    assert sorted(p.name for p in (tmp_path / "e").iterdir()) == ["runs.csv", "runs.csv.json", "timeseries"]

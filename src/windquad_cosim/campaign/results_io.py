@@ -26,11 +26,35 @@ _UMASK = _umask()
 def _temp_beside(path: Path) -> Path:
     """A temporary name in a hidden sibling folder, so datasets never see it."""
     tmp_dir = path.parent.parent / ".tmp" if path.parent.name == "timeseries" else path.parent / ".tmp"
-    tmp_dir.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
+    for attempt in range(5):
+        created = not tmp_dir.is_dir()
+        tmp_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
+            break
+        except FileNotFoundError:  # another writer's _done_with removed the folder in between
+            if attempt == 4:
+                raise
     os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; a result file gets the mode any file would
     os.close(fd)
+    if created:
+        _CREATED.add(tmp_dir)
     return Path(name)
+
+
+_CREATED: set[Path] = set()  # .tmp folders a write made: removed again once empty
+
+
+def _done_with(tmp: Path) -> None:
+    """The temporary file gone, and its folder too when a write made it and nothing else is in it:
+    `simulate -o FILE` leaves FILE, not a hidden .tmp beside it."""
+    tmp.unlink(missing_ok=True)
+    if tmp.parent in _CREATED:
+        try:
+            tmp.parent.rmdir()  # only when empty: another writer's file keeps it
+            _CREATED.discard(tmp.parent)
+        except OSError:
+            pass
 
 
 # A run's series: dictionary encoding only for run_id (the float columns have no
@@ -48,7 +72,7 @@ def write_parquet_atomic(table: pa.Table, path: Path | str, **options: Any) -> P
         pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
     finally:
-        tmp.unlink(missing_ok=True)
+        _done_with(tmp)
     return path
 
 
@@ -62,7 +86,7 @@ def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Pa
         tmp.write_text(json.dumps(data, indent=indent, sort_keys=True, default=str))
         os.replace(tmp, path)
     finally:
-        tmp.unlink(missing_ok=True)
+        _done_with(tmp)
     return path
 
 
@@ -129,5 +153,5 @@ def write_text_atomic(text: str, path: Path | str) -> Path:
         tmp.write_text(text)
         os.replace(tmp, path)
     finally:
-        tmp.unlink(missing_ok=True)
+        _done_with(tmp)
     return path
