@@ -102,17 +102,43 @@ def test_an_empty_run_id_to_plot_is_refused_as_matching_every_run(campaign, tmp_
     assert result.exit_code == 1 and "an empty run id (it would match every run)" in result.output, result.output
 
 
-def test_accuracy_of_a_campaign_where_every_run_failed_warns_nothing(tmp_path, built_fmus):
-    path = dmg.small_campaign_file(tmp_path, "diverged", extra="divergence_limit = 0.001\n")
-    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=tmp_path / "results", workers=1,
+@pytest.fixture(scope="module")
+def diverged(tmp_path_factory, campaign) -> Path:
+    """Three runs that diverge at t = 0 (a divergence limit of 1 mm)."""
+    folder = tmp_path_factory.mktemp("diverged")
+    path = dmg.small_campaign_file(folder, "diverged", extra="divergence_limit = 0.001\n")
+    result = run_campaign(load_experiment(path), CampaignOptions(out_dir=folder / "results", workers=1,
                                                                  progress=False))
     assert result.counts == {"diverged": 3}
+    return result.directory
+
+
+def test_accuracy_of_a_campaign_where_every_run_failed_warns_nothing(diverged):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a warning would reach the console
-        out = invoke("accuracy", result.directory)
+        out = invoke("accuracy", diverged, "--force")
     assert out.exit_code == 0, out.output
     assert "Warning" not in out.output
-    assert (result.directory / "accuracy.png").stat().st_size > 0
+    assert (diverged / "accuracy.png").stat().st_size > 0
+
+
+def test_an_accuracy_drawing_interrupted_is_drawn_again_next_time_not_said_up_to_date(diverged, monkeypatch):
+    """Ctrl-C while `accuracy --force` writes its figure: the stamp of the earlier drawing must
+    not vouch for the half-written files."""
+    from windquad_cosim.study import accuracy as drawing
+
+    assert invoke("accuracy", diverged).exit_code == 0  # drawn and stamped
+
+    def interrupted(errors, orders, path, codes=None):
+        Path(path).write_bytes(b"\x89PNG half")
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(drawing, "plot_errors", interrupted)
+        assert invoke("accuracy", diverged, "--force").exit_code == 130
+    again = invoke("accuracy", diverged)
+    assert again.exit_code == 0 and "accuracy: wrote" in again.output, again.output
+    assert (diverged / "accuracy.png").read_bytes() != b"\x89PNG half"
 
 
 def test_an_output_outside_a_campaign_leaves_nothing_beside_it_but_what_was_asked(campaign, ids, tmp_path):

@@ -33,6 +33,7 @@ def update_report(results_dir: Path | str, selected: int | None = None,
         return md, html, False
     from .report import write_report  # (matplotlib and pandas: imported only to draw)
 
+    stamp.unlink(missing_ok=True)  # as update_accuracy
     md, html = write_report(results_dir, selected)
     record(stamp, value, [runs, results_dir / "manifest.json"])
     return md, html, True
@@ -49,6 +50,7 @@ def update_accuracy(results_dir: Path | str, force: bool = False):
         return md, png, None, None, False
     from .accuracy import write_accuracy
 
+    stamp.unlink(missing_ok=True)  # an interrupted drawing must not be vouched for by the last one's stamp
     md, png, errors, orders = write_accuracy(results_dir)
     record(stamp, value, [runs, results_dir / "manifest.json"])
     return md, png, errors, orders, True
@@ -70,6 +72,7 @@ def update_reproduction(results_dir: Path | str, force: bool = False):
     value = digest(files, {c: _manifest(results_dir / c) for c in names})
     if not force and is_fresh(stamp, value, [md, html, said]):
         return md, html, [Claim.from_dict(c) for c in json.loads(said.read_text())], False
+    stamp.unlink(missing_ok=True)  # as update_accuracy: claims.json is read back only under a stamp
     md, html, items = write_reproduction(results_dir)
     said.write_text(json.dumps([asdict(c) for c in items], indent=1))
     record(stamp, value, files)
