@@ -122,6 +122,16 @@ def test_accuracy_of_a_campaign_where_every_run_failed_warns_nothing(diverged):
     assert (diverged / "accuracy.png").stat().st_size > 0
 
 
+def test_the_report_of_a_campaign_where_every_run_failed_warns_nothing(diverged):
+    """Its notes column holds no text at all (a float column of nulls): filling it with text is
+    a pandas deprecation today and an error in pandas 4."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = invoke("report", diverged, "--force")
+    assert out.exit_code == 0, out.output
+    assert "diverged" in (diverged / "report.md").read_text()
+
+
 def test_an_accuracy_drawing_interrupted_is_drawn_again_next_time_not_said_up_to_date(diverged, monkeypatch):
     """Ctrl-C while `accuracy --force` writes its figure: the stamp of the earlier drawing must
     not vouch for the half-written files."""

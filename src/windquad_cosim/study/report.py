@@ -101,8 +101,8 @@ def _load(results_dir: Path) -> tuple[pd.DataFrame, dict]:
     """runs.parquet and the manifest through the results folder's door (campaign/results_folder.py)."""
     folder = ResultsFolder.open(results_dir)
     runs = folder.runs_frame().reset_index(drop=True)
-    runs["message"] = runs["message"].fillna("").astype(str) if "message" in runs.columns else ""
-    runs["notes"] = runs["notes"].fillna("").astype(str) if "notes" in runs.columns else ""
+    for text in ("message", "notes"):  # a column of nulls only is float: cast before filling with text
+        runs[text] = runs[text].astype(object).fillna("").astype(str) if text in runs.columns else ""
     return runs, folder.manifest()
 
 
