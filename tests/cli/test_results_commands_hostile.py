@@ -159,3 +159,10 @@ def test_an_output_outside_a_campaign_leaves_nothing_beside_it_but_what_was_aske
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.parquet", "s.parquet"]
     assert invoke("export", campaign, "--format", "csv", "--out", tmp_path / "e").exit_code == 0
     assert sorted(p.name for p in (tmp_path / "e").iterdir()) == ["runs.csv", "runs.csv.json", "timeseries"]
+
+
+def test_columns_of_a_folder_that_is_no_campaigns_results_is_a_usage_error(tmp_path):
+    (tmp_path / "empty").mkdir()
+    result = invoke("columns", tmp_path / "empty")
+    assert result.exit_code == 2 and "'PATH'" in result.output, result.output
+    assert "has neither runs.parquet nor timeseries/*.parquet" in result.output

@@ -23,6 +23,9 @@ def columns(path: Path, kind: str | None) -> None:
     the files' field metadata; unit "-" means none, and the note says why."""
     from ..campaign.columns import column_docs
 
+    if path.is_dir() and not (path / "runs.parquet").exists() and not any((path / "timeseries").glob("*.parquet")):
+        raise click.BadParameter(f"{path} has neither runs.parquet nor timeseries/*.parquet: is it a campaign's "
+                                 "results folder or a Parquet file?", param_hint="'PATH'")  # a usage error (help)
     for label, cols in column_docs(path):
         shown = [c for c in cols if kind is None or c["kind"] == kind]
         click.echo(f"{label}: {len(cols)} columns" + (f", {len(shown)} of kind {kind}" if kind else ""))
