@@ -166,3 +166,19 @@ def test_columns_of_a_folder_that_is_no_campaigns_results_is_a_usage_error(tmp_p
     result = invoke("columns", tmp_path / "empty")
     assert result.exit_code == 2 and "'PATH'" in result.output, result.output
     assert "has neither runs.parquet nor timeseries/*.parquet" in result.output
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_an_export_of_some_runs_over_an_export_of_more_is_refused_not_mixed(campaign, ids, tmp_path, fmt):
+    """Its runs table would list one run while timeseries/ still held three: a dataset read of
+    the folder would serve runs the table does not have."""
+    out = tmp_path / "e"
+    assert invoke("export", campaign, "--format", fmt, "--out", out).exit_code == 0
+    before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    result = invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", out)
+    assert result.exit_code == 1, result.output
+    assert f"{out / 'timeseries'} holds the series of 2 runs this export does not write" in result.output
+    assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # nothing written
+    assert invoke("export", campaign, "--format", fmt, "--out", out).exit_code == 0  # the same runs again: fine
+    assert invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", tmp_path / "one").exit_code == 0
+    assert invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", tmp_path / "one").exit_code == 0

@@ -50,6 +50,11 @@ def export(results_dir: Path | str, fmt: str, runs: list[str] | None = None,
     stored = [rid for rid in chosen if folder.promises_series(rid)]
     for rid in stored:  # every footer checked before anything is written (reads no data)
         folder.check_series(rid)
+    others = sorted(p.name for p in (out / "timeseries").glob(f"*{ext}") if p.name[: -len(ext)] not in stored)
+    if others:  # an earlier export of more runs: the new runs table would not list them
+        raise CampaignError(f"{out / 'timeseries'} holds the series of {len(others)} runs this export does not "
+                            f"write ({', '.join(others[:3])}{', ...' if len(others) > 3 else ''}): runs{ext} "
+                            "would not list them; export into another --out, or remove that folder first")
     result = ExportResult(out=out, runs_file=write_table(table, out / f"runs{ext}"),
                           without_series=[rid for rid in chosen if rid not in stored])
     for rid in stored:
