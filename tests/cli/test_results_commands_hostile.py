@@ -151,9 +151,11 @@ def test_an_accuracy_drawing_interrupted_is_drawn_again_next_time_not_said_up_to
     assert (diverged / "accuracy.png").read_bytes() != b"\x89PNG half"
 
 
-def test_an_output_outside_a_campaign_leaves_nothing_beside_it_but_what_was_asked(campaign, ids, tmp_path):
+def test_an_output_outside_a_campaign_leaves_nothing_beside_it_but_what_was_asked(campaign, ids, tmp_path,
+                                                                                  monkeypatch):
     """The atomic writes' hidden .tmp folder belongs to a results folder, not to the user's own."""
-    result = invoke("simulate", dmg.STRAIGHT, "--stop-time", "0.2", "-q", "--out", tmp_path / "s.parquet")
+    monkeypatch.chdir(tmp_path)  # a name relative to the working folder, as a user types it
+    result = invoke("simulate", dmg.STRAIGHT, "--stop-time", "0.2", "-q", "--out", "s.parquet")
     assert result.exit_code == 0, result.output
     assert invoke("rerun", campaign, ids[0], "-q", "--out", tmp_path / "r.parquet").exit_code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.parquet", "s.parquet"]

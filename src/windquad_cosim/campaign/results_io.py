@@ -38,7 +38,7 @@ def _temp_beside(path: Path) -> Path:
     os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; a result file gets the mode any file would
     os.close(fd)
     if created:
-        _CREATED.add(tmp_dir)
+        _CREATED.add(Path(name).parent)  # as _done_with sees it: mkstemp's name is absolute
     return Path(name)
 
 
