@@ -184,3 +184,25 @@ def test_an_export_of_some_runs_over_an_export_of_more_is_refused_not_mixed(camp
     assert invoke("export", campaign, "--format", fmt, "--out", out).exit_code == 0  # the same runs again: fine
     assert invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", tmp_path / "one").exit_code == 0
     assert invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", tmp_path / "one").exit_code == 0
+
+
+def test_a_plot_interrupted_while_it_is_saved_leaves_the_earlier_file_whole(campaign, ids, tmp_path, monkeypatch):
+    """Ctrl-C in the middle of matplotlib's savefig: the figure file is the earlier one, not half of the new."""
+    from matplotlib.figure import Figure
+
+    out = tmp_path / "fig.png"
+    assert invoke("plot", campaign, ids[0], "--out", out).exit_code == 0
+    earlier = out.read_bytes()
+
+    def interrupted(self, fname, *args, **kwargs):
+        if hasattr(fname, "write"):
+            fname.write(earlier[:100])
+        else:
+            Path(fname).write_bytes(earlier[:100])
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    for args in (["plot", campaign, ids[1], "--out", out], ["compare", campaign, campaign, "--out", out]):
+        assert invoke(*args).exit_code == 130
+        assert out.read_bytes() == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]

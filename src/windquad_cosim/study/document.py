@@ -222,7 +222,7 @@ def render_html(title: str, blocks: list[Block]) -> str:
 
 # ----------------------------------------------------------------------------- files
 
-def _write_atomic(path: Path, data: bytes) -> None:
+def write_atomic(path: Path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -243,8 +243,8 @@ def write_document(directory: Path, stem: str, title: str, blocks: list[Block]) 
         old.unlink()
     for b in blocks:
         if isinstance(b, Image):
-            _write_atomic(fig_dir / b.name, b.png)
+            write_atomic(fig_dir / b.name, b.png)
     md_path, html_path = directory / f"{stem}.md", directory / f"{stem}.html"
-    _write_atomic(md_path, render_markdown(blocks, fig_name).encode("utf-8"))
-    _write_atomic(html_path, render_html(title, blocks).encode("utf-8"))
+    write_atomic(md_path, render_markdown(blocks, fig_name).encode("utf-8"))
+    write_atomic(html_path, render_html(title, blocks).encode("utf-8"))
     return md_path, html_path

@@ -6,6 +6,7 @@ reports (figures.py); `windquad compare` is in comparison.py.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import pandas as pd
@@ -14,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from ..campaign.metrics import METRIC_NAMES
 from ..campaign.results_folder import ResultsFolder, match_run_id
 from ..errors import StudyError
-from .document import DPI, fmt
+from .document import DPI, fmt, write_atomic
 from .figures import fmu_name, overlay_figure, run_figure
 from .stamps import manifest_view
 
@@ -72,7 +73,9 @@ def save_figure(fig, out: Path) -> Path:
         raise StudyError(f"{out}: unknown figure extension {ext or '(none)'!r}; known: {', '.join(FIGURE_EXTENSIONS)}")
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(out, format=ext[1:], dpi=DPI)
+    buf = io.BytesIO()  # drawn whole first, then renamed into place: Ctrl-C leaves the earlier file
+    fig.savefig(buf, format=ext[1:], dpi=DPI)
+    write_atomic(Path(out), buf.getvalue())
     return Path(out)
 
 
