@@ -119,6 +119,15 @@ def test_representative_runs_spread_over_the_ranking_however_many_there_are(grid
         "best", "25th percentile", "median", "75th percentile", "worst"]
 
 
+def test_a_percentile_place_reads_as_english(grid):
+    """Eight runs spread over eighteen: 14th, 29th, 43rd, 57th, 71st, 86th (not 43th, 71th)."""
+    runs = pd.concat([grid["runs"]] * 3, ignore_index=True).assign(
+        run_id=lambda r: [f"{i:016x}" for i in range(len(r))], rms_pos_error_ss=lambda r: range(len(r)))
+    assert [p for _, p in representative(runs, "rms_pos_error_ss", 8)] == [
+        "best", "14th percentile", "29th percentile", "43rd percentile", "57th percentile", "71st percentile",
+        "86th percentile", "worst"]
+
+
 @pytest.mark.slow
 def test_the_runs_shown_are_the_best_the_median_and_the_worst_by_the_tracking_error(report):
     ranked = report["runs"].sort_values("rms_pos_error_ss")["run_id"].tolist()  # six runs

@@ -51,6 +51,12 @@ def ranking_metric(runs: pd.DataFrame, metrics: list[str]) -> str | None:
     return None
 
 
+def _ordinal(n: int) -> str:
+    """1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st, 43rd."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
 def representative(runs: pd.DataFrame, metric: str, count: int) -> list[tuple[str, str]]:
     """`count` completed runs spread over the ranking by `metric` (lowest first), each with its
     place: (run_id, 'best' | 'median' | 'worst' | 'Nth percentile'); 3 gives best, median, worst."""
@@ -69,6 +75,6 @@ def representative(runs: pd.DataFrame, metric: str, count: int) -> list[tuple[st
         share = i / (min(count, n) - 1)
         position = round(share * (n - 1))
         place = ("best" if i == 0 else "worst" if share == 1 else "median" if share == 0.5
-                 else f"{round(100 * share)}th percentile")
+                 else f"{_ordinal(round(100 * share))} percentile")
         picked.setdefault(ranked[position], place)
     return list(picked.items())
