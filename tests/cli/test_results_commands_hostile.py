@@ -206,3 +206,8 @@ def test_a_plot_interrupted_while_it_is_saved_leaves_the_earlier_file_whole(camp
         assert invoke(*args).exit_code == 130
         assert out.read_bytes() == earlier
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+
+
+def test_report_selected_beyond_the_eight_it_draws_is_a_usage_error_not_cut_silently(campaign):
+    result = invoke("report", campaign, "--selected", "9")
+    assert result.exit_code == 2 and "'--selected'" in result.output and "0<=x<=8" in result.output, result.output

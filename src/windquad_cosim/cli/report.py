@@ -11,7 +11,7 @@ from .options import ResultsDir
 
 @click.command()
 @click.argument("results_dir", type=ResultsDir("runs.parquet"))
-@click.option("--selected", type=click.IntRange(min=0), default=None, metavar="N",
+@click.option("--selected", type=click.IntRange(min=0, max=8), default=None, metavar="N",  # study.report.MAX_SELECTED
               help="Draw time series for N completed runs spread over the ranking by the tracking error "
                    "(default 3: the best, the median and the worst; at most 8) when manifest.json "
                    "lists no selected_runs.")
