@@ -211,3 +211,12 @@ def test_a_plot_interrupted_while_it_is_saved_leaves_the_earlier_file_whole(camp
 def test_report_selected_beyond_the_eight_it_draws_is_a_usage_error_not_cut_silently(campaign):
     result = invoke("report", campaign, "--selected", "9")
     assert result.exit_code == 2 and "'--selected'" in result.output and "0<=x<=8" in result.output, result.output
+
+
+@pytest.mark.parametrize("name", ["again.csv", "again.feather", "again.txt"])
+def test_rerun_to_a_file_that_is_not_parquet_is_refused_before_running(campaign, ids, tmp_path, name):
+    """It wrote Parquet bytes under the name again.csv."""
+    result = invoke("rerun", campaign, ids[0], "--out", tmp_path / name)
+    assert result.exit_code == 2 and "'-o' / '--out'" in result.output, result.output
+    assert "a rerun's series is a Parquet file (.parquet)" in result.output
+    assert not (tmp_path / name).exists()

@@ -10,10 +10,18 @@ from .exitcodes import ExitCode
 from .options import PositiveSeconds, ResultsDir
 
 
+def _parquet_or_folder(ctx: click.Context, param: click.Parameter, path: Path | None) -> Path | None:
+    """A file of another format is refused: the series would be Parquet under its name."""
+    if path is not None and not path.is_dir() and path.suffix and path.suffix.lower() != ".parquet":
+        raise click.BadParameter(f"{path}: a rerun's series is a Parquet file (.parquet); `windquad export "
+                                 "--format csv` converts a campaign's series", ctx=ctx, param=param)
+    return path
+
+
 @click.command()
 @click.argument("results_dir", type=ResultsDir("runs.parquet", writable=False))
 @click.argument("run_id")
-@click.option("-o", "--out", type=click.Path(path_type=Path),
+@click.option("-o", "--out", type=click.Path(path_type=Path), callback=_parquet_or_folder,
               help="Write the new series to this Parquet file, or into this folder as RUN_ID.parquet "
                    "(default: RESULTS_DIR/reruns/RUN_ID.parquet, numbered when taken; never the stored series).")
 @click.option("--run-timeout", type=PositiveSeconds(),
