@@ -85,3 +85,20 @@ def test_a_short_form_with_a_bad_plant_set_or_seeds_is_refused_naming_the_key(tm
     path = bench(tmp_path, f'[short]\nstop_time = 2.0\n{short}\n[[scenario]]\nname = "a"\n')
     with pytest.raises(SystemDescriptionError, match=re.escape(says)):
         read_benchmark(path)
+
+
+@pytest.mark.slow
+def test_the_runs_of_a_broken_controller_are_listed_with_why_they_did_not_complete(tmp_path):
+    """`benchmark --controller my_ctrl.py` with sample() renamed away: each of its runs is said with
+    the FMU's own error, not only "see the campaigns' runs.parquet"."""
+    source = (project_root() / "fmus" / "python" / "controller_py.py").read_text()
+    assert "def sample(" in source
+    (tmp_path / "my_ctrl.py").write_text(source.replace("def sample(", "def sample_renamed("))
+    path = bench(tmp_path, '[short]\nseeds = 1\nstop_time = 0.5\n[[scenario]]\nname = "a"\n')
+    out = windquad("benchmark", path, "--short", "--out-dir", tmp_path / "out", "--workers", "1",
+                   "--controller", tmp_path / "my_ctrl.py")
+    assert out.returncode == 0 and "Traceback" not in out.stderr, out.stderr
+    assert "1 runs did not complete" in out.stderr
+    lines = [line for line in out.stdout.splitlines() if " error: " in line]
+    assert len(lines) == 1 and "controller: fmi2ExitInitializationMode returned fatal" in lines[0], out.stdout
+    assert "no attribute 'sample'" in out.stdout

@@ -14,6 +14,20 @@ def _controllers(ctx: click.Context, param: click.Parameter, values: tuple[str, 
     return [controller_value(ctx, param, v) for v in values]
 
 
+def _not_completed(directory: Path, shown: int = 5) -> None:
+    """The runs of a campaign that did not complete, with why (as run-campaign lists them): a controller
+    of one's own that fails says so here, not only in runs.parquet."""
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(directory / "runs.parquet", columns=["run_id", "status", "message"]).to_pylist()
+    failed = [r for r in rows if r["status"] != "completed"]
+    for r in failed[:shown]:
+        click.echo(f"    {r['run_id']} {r['status']}: {r['message']}" if r["message"] else f"    {r['run_id']} "
+                   f"{r['status']}")
+    if len(failed) > shown:
+        click.echo(f"    ... {len(failed) - shown} more in {directory / 'runs.parquet'}")
+
+
 @click.command("benchmark")
 @click.argument("benchmark", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--controller", "extra", multiple=True, metavar="X", callback=_controllers,
@@ -57,6 +71,8 @@ def benchmark_cmd(benchmark: Path, extra: list, short: bool, only: tuple[str, ..
         failed += bad
         click.echo(f"  {e.experiment.name}: {', '.join(e.controllers)}: {result.total} runs, {result.ran} ran now"
                    + (f", {bad} did not complete" if bad else ""))
+        if bad:
+            _not_completed(result.directory)
         if campaign_reports:
             from ..study.updates import update_report
 
