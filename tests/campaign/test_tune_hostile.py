@@ -83,3 +83,12 @@ def test_a_seed_parameter_the_system_lacks_is_refused_before_any_trial_not_after
                     '"controller.K_p_x" = [0.2, 4.0]\n')
     with pytest.raises(SystemDescriptionError, match=r"tune\.seed_parameter.*sed"):
         load_tune(path)
+
+
+def test_a_link_to_a_tuned_key_whose_range_is_wrong_says_only_the_range():
+    """The key is in tune.parameters; "is not a key of tune.parameters" was a second, false problem."""
+    problems: list[str] = []
+    raw = {"objective": "rms_pos_error", "parameters": {"controller.K_p_x": [4.0, 0.2]},
+           "links": {"controller.K_p_y": "controller.K_p_x"}}
+    assert read_tune(raw, problems) is None
+    assert problems == ['tune.parameters."controller.K_p_x": low 4.0 must be below high 0.2, both finite']

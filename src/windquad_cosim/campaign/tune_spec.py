@@ -178,7 +178,7 @@ def read_tune(raw: dict | None, problems: list[str]) -> TuneSpec | None:
         problems.append("tune.parameters is empty: give a range per key, e.g. \"controller.K_p_x\" = [0.2, 4.0]")
     links = dict(raw.get("links") or {})
     problems += [f"tune.links.\"{k}\" = '{v}': '{v}' is not a key of tune.parameters" for k, v in links.items()
-                 if v not in parameters]
+                 if v not in (raw.get("parameters") or {})]  # a key whose range is wrong: said above
     problems += [f"tune.links.\"{k}\": it is tuned itself (tune.parameters)" for k in links if k in parameters]
     if problems:
         return None
