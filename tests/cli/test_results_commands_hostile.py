@@ -220,3 +220,14 @@ def test_rerun_to_a_file_that_is_not_parquet_is_refused_before_running(campaign,
     assert result.exit_code == 2 and "'-o' / '--out'" in result.output, result.output
     assert "a rerun's series is a Parquet file (.parquet)" in result.output
     assert not (tmp_path / name).exists()
+
+
+def test_a_results_folder_that_cannot_be_written_is_said_naming_the_file_not_an_errno(tmp_path, built_fmus):
+    path = dmg.small_campaign_file(tmp_path)
+    (tmp_path / "results" / "small").mkdir(parents=True)
+    (tmp_path / "results" / "small" / "timeseries").write_text("a file where the series folder goes")
+    result = invoke("run-campaign", path, "-o", tmp_path / "results", "-j", "1")
+    assert result.exit_code == 1, result.output
+    assert "[Errno" not in result.output, result.output
+    assert f"Error: {tmp_path / 'results' / 'small' / 'timeseries'}: File exists; finished runs are kept" \
+        in result.output

@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from .exitcodes import ExitCode
+from .exitcodes import ExitCode, file_system_message
 from .format import table
 from .master_options import master_options, master_overrides
 from .options import CONTROLLER_HELP, ByteSize, PositiveSeconds, check_controller_sets, controller_value, parse_sets
@@ -154,7 +154,7 @@ def _run_one(exp, plan, options: dict, no_report: bool, tag: str, clock: _Clock)
         click.echo("\ninterrupted: finished runs are kept; run the same command again to continue", err=True)
         raise click.exceptions.Exit(ExitCode.INTERRUPTED) from None
     except OSError as exc:  # the results folder, or a Dask scheduler that does not answer: not a bug
-        raise click.ClickException(f"{exc}; finished runs are kept") from None
+        raise click.ClickException(f"{file_system_message(exc)}; finished runs are kept") from None
     report = None
     if not no_report:
         from ..study.updates import update_report
