@@ -231,3 +231,10 @@ def test_a_results_folder_that_cannot_be_written_is_said_naming_the_file_not_an_
     assert "[Errno" not in result.output, result.output
     assert f"Error: {tmp_path / 'results' / 'small' / 'timeseries'}: File exists; finished runs are kept" \
         in result.output
+
+
+def test_an_output_whose_folder_takes_no_new_folder_is_said_naming_the_output():
+    """/proc takes no .tmp folder for the atomic write: the error named /proc/.tmp, not the file asked for."""
+    result = invoke("simulate", dmg.STRAIGHT, "--stop-time", "0.1", "--out", "/proc/windquad-x.parquet")
+    assert result.exit_code == 1 and "Traceback" not in result.output, result.output
+    assert "Error: /proc/windquad-x.parquet: " in result.output, result.output

@@ -28,7 +28,11 @@ def _temp_beside(path: Path) -> Path:
     tmp_dir = path.parent.parent / ".tmp" if path.parent.name == "timeseries" else path.parent / ".tmp"
     for attempt in range(5):
         created = not tmp_dir.is_dir()
-        tmp_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            tmp_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # named by the file asked for, not by the helper folder
+            raise OSError(exc.errno, f"{exc.strerror} (its temporary folder {tmp_dir} cannot be made)",
+                          str(path)) from exc
         try:
             fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
             break
