@@ -238,3 +238,16 @@ def test_an_output_whose_folder_takes_no_new_folder_is_said_naming_the_output():
     result = invoke("simulate", dmg.STRAIGHT, "--stop-time", "0.1", "--out", "/proc/windquad-x.parquet")
     assert result.exit_code == 1 and "Traceback" not in result.output, result.output
     assert "Error: /proc/windquad-x.parquet: " in result.output, result.output
+
+
+@pytest.mark.parametrize("dry", [[], ["--dry-run"]])
+def test_two_experiments_of_one_campaign_name_in_one_command_are_refused_before_any_run(tmp_path, built_fmus, dry):
+    """The second moved the first's runs, just run, to stale/: the command asked for both."""
+    a = dmg.small_campaign_file(tmp_path)
+    (tmp_path / "b").mkdir()
+    b = dmg.small_campaign_file(tmp_path / "b", extra="step = 0.025\n")  # the same name, other runs
+    result = invoke("run-campaign", a, b, "-o", tmp_path / "results", "-j", "1", *dry)
+    assert result.exit_code == 2, result.output
+    assert f"{a} and {b} are both campaign 'small'" in result.output, result.output
+    assert not (tmp_path / "results").exists()
+    assert invoke("run-campaign", a, a, "-o", tmp_path / "results", "--dry-run").exit_code == 0  # one, twice

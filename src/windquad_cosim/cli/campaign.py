@@ -86,6 +86,7 @@ def run_campaign_cmd(experiments: tuple[Path, ...], stop_time: float | None, ste
             say(f"{exp.name}: {len(exp.runs)} runs ({exp.design_runs} in the design, {merged} identical to another "
                 "and run once)")
         loaded.append((exp, plan_of(exp, out_dir, retry_failed, fresh)))
+    _one_experiment_per_campaign([exp for exp, _ in loaded])
     if dry_run:
         for exp, plan in loaded:
             _dry_run(exp, plan)
@@ -104,6 +105,19 @@ def run_campaign_cmd(experiments: tuple[Path, ...], stop_time: float | None, ste
     if nothing:
         click.echo(f"Error: {'; '.join(nothing)}", err=True)
         raise click.exceptions.Exit(ExitCode.FAILED)
+
+
+def _one_experiment_per_campaign(experiments: list) -> None:
+    """Two experiments of one campaign name would share OUT_DIR/<name>/: the second would move the
+    first's runs to stale/. The same runs twice (a file given twice) run once."""
+    seen: dict[str, Any] = {}
+    for exp in experiments:
+        first = seen.setdefault(exp.name, exp)
+        if first is not exp and {r.run_id for r in first.runs} != {r.run_id for r in exp.runs}:
+            raise click.UsageError(f"{first.source} and {exp.source} are both campaign '{exp.name}' "
+                                   "([campaign] name) with other runs: their results would share one folder, and the "
+                                   "second would move the first's runs to stale/; give each its own name or "
+                                   "run them one at a time")
 
 
 class _Clock:
