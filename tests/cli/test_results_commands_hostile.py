@@ -251,3 +251,13 @@ def test_two_experiments_of_one_campaign_name_in_one_command_are_refused_before_
     assert f"{a} and {b} are both campaign 'small'" in result.output, result.output
     assert not (tmp_path / "results").exists()
     assert invoke("run-campaign", a, a, "-o", tmp_path / "results", "--dry-run").exit_code == 0  # one, twice
+
+
+def test_a_run_that_did_not_complete_asked_for_its_series_says_how_it_ended(diverged):
+    rid = pd.read_parquet(diverged / "runs.parquet").run_id[0]
+    for args in (["plot", diverged, rid, "--out", diverged / "plots" / "x.png"], ["compare", f"{diverged}:{rid}",
+                 f"{diverged}:{rid}", "--out", diverged / "plots" / "x.png"]):
+        result = invoke(*args)
+        assert result.exit_code == 1, result.output
+        assert f"no series stored for run {rid}: it ended diverged (|controller.v_q| = " in result.output, \
+            result.output

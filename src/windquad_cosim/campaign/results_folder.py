@@ -298,7 +298,11 @@ class ResultsFolder:
         """The path of a run's series, once it is known to be that run's, whole (module docstring)."""
         path = self.series_path(run_id)
         if not path.is_file():
-            raise ResultsError(f"{path}: no series stored for run {run_id}")
+            ended = self.entry(run_id) or {}
+            status = ended.get("status")
+            how = (f": it ended {status}" + (f" ({ended['message']})" if ended.get("message") else "")
+                   if status and status != "completed" and not ended.get("series") else "")
+            raise ResultsError(f"{path}: no series stored for run {run_id}{how}")
         entry = self.entry(run_id)
         footer = (entry or {}).get("series_footer")
         again = "run the campaign again (run-campaign) to run it again"
