@@ -159,3 +159,14 @@ def test_bad_tune_tables_are_refused_naming_the_key(tmp_path, table, expected):
         tune(path, None, CampaignOptions(out_dir=tmp_path / "res", workers=1, progress=False), say=lambda _: None)
     assert expected in str(err.value)
     assert not (tmp_path / "res").exists()  # refused before any study or run
+
+
+@pytest.mark.slow
+def test_a_tune_where_no_trial_meets_its_constraints_exits_1_without_best_toml(tmp_path):
+    table = TWO_GAINS.replace("trials = 3", "trials = 2\nconstraints = [\"rms_pos_error <= 0.0\"]")
+    out = windquad("tune", experiment(tmp_path, table, name="tune_none"), "--out-dir", tmp_path / "res",
+                   "--workers", 1)
+    assert out.returncode == 1, out.stderr
+    assert "no trial met every constraint and completed: no best.toml" in out.stdout and "Traceback" not in out.stderr
+    assert not (tmp_path / "res" / "tune_none" / "best.toml").exists()
+    assert (tmp_path / "res" / "tune_none" / "report.html").is_file()  # drawn all the same, to look at why

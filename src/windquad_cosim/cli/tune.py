@@ -42,7 +42,8 @@ def tune(experiment: Path, trials: int | None, batch: int | None, sets: dict[str
     OUT_DIR/<name>/tune.db (SQLite): the same command again continues it to
     --trials finished trials. Every run is a campaign run in OUT_DIR/<name>/
     runs.parquet with a `trial` column. Writes best.toml (a settings file of the
-    best values), tune.json and the report's Tuning section.
+    best values), tune.json and the report's Tuning section. Exits 1 when no trial
+    completed and met every constraint (there is then no best.toml).
 
     \b
     Example:
@@ -75,3 +76,5 @@ def tune(experiment: Path, trials: int | None, batch: int | None, sets: dict[str
 
         md, html, _ = update_report(result.directory, force=True)
         click.echo(f"report: {md} and {html}")
+    if not result.best:  # as run-campaign when no run completed: a script must not take it for a result
+        raise click.exceptions.Exit(ExitCode.FAILED)
