@@ -18,14 +18,15 @@ on the same grid in the reference the remainder is second order again (gust: 1.3
 from __future__ import annotations
 
 import math
+import random
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from windquad_cosim.master import RunSettings, load_system, run
+from windquad_cosim.master import RunSettings, Simulation, load_system, run
 from windquad_cosim.paths import project_root
-from windquad_cosim.study.monolithic import reference_for_spec
+from windquad_cosim.study.monolithic import ClosedLoop, reference_for_spec, resolve_parameters, simulate_reference
 
 STRAIGHT = project_root() / "experiments" / "straight_line.toml"
 STOP = 30.0
@@ -142,3 +143,71 @@ def test_the_difference_falls_with_the_order_the_discretisation_predicts(case, p
         errors.append(position_difference(cs, reference_for_spec(spec)).max())
     local = [math.log2(a / b) for a, b in zip(errors[:-1], errors[1:])]
     assert all(abs(p - order) < 0.45 for p in local), (case, errors, local)
+
+
+# -- exact agreement where nothing is discretised ----------------------------------------
+
+
+def test_reference_and_wind_fmus_give_the_references_closed_forms_to_rounding():
+    """Every shape, random parameters (off-axis chi, offsets, negative amplitude), the static change
+    off the grid and a gust inside the run: the reference and wind FMUs' outputs at every step of
+    10 s equal ClosedLoop.reference / wind / static at the same t to 1e-12."""
+    rng = random.Random(3)
+    names = ["reference.x_d", "reference.y_d", "reference.vx_d", "reference.vy_d", "reference.ax_d",
+             "reference.ay_d", "wind.wind_x", "wind.wind_y", "wind.static_x", "wind.static_y"]
+    for shape in range(4):
+        p = {"reference.shape": shape, "reference.V": rng.uniform(3, 15), "reference.chi": rng.uniform(-4, 4),
+             "reference.A": rng.uniform(-10, 10), "reference.Om": rng.uniform(0.1, 2),
+             "reference.R": rng.uniform(2, 60), "reference.x0": rng.uniform(-5, 5), "reference.y0": rng.uniform(-5, 5),
+             "wind.w0_x": rng.uniform(-5, 5), "wind.w0_y": rng.uniform(-5, 5), "wind.w1_x": rng.uniform(-5, 5),
+             "wind.w1_y": rng.uniform(-5, 5), "wind.t_change": round(rng.uniform(1, 9), 3),
+             "wind.a_x": rng.uniform(0, 2), "wind.a_y": rng.uniform(0, 2), "wind.om_x": rng.uniform(0, 3),
+             "wind.om_y": rng.uniform(0, 3), "wind.ph_x": rng.uniform(-3, 3), "wind.ph_y": rng.uniform(-3, 3),
+             "wind.gust_x": rng.uniform(-5, 5), "wind.gust_y": rng.uniform(-5, 5), "wind.t_g": 2.0 + shape,
+             "wind.d_g": rng.uniform(0.5, 3)}
+        loop = ClosedLoop(resolve_parameters(p))
+        spec = load_system(STRAIGHT, {"master.step": 0.01, "master.stop_time": 10.0, **p})
+        worst, gust_seen = 0.0, 0.0
+        with Simulation(spec) as sim:
+            sim.initialize()
+            while True:
+                t = sim.time
+                expected = [*loop.reference(t), *loop.wind(t), *loop.static(t)]
+                got = [sim.get(name) for name in names]
+                worst = max(worst, max(abs(a - b) for a, b in zip(got, expected)))
+                gust_seen = max(gust_seen, abs(got[6] - got[8] - p["wind.a_x"] * math.sin(p["wind.om_x"] * t
+                                                                                        + p["wind.ph_x"])))
+                if not sim.step():
+                    break
+        assert worst < 1e-12, (shape, worst)
+        assert gust_seen > 0.4 * abs(p["wind.gust_x"])  # the gust was inside the run
+
+
+def test_controller_first_sample_is_the_continuous_law_exactly():
+    """At t = 0 the sample-and-hold controller (discretisation 0) evaluates the continuous law on the
+    initial state: random positions, headings over several turns (the branch of psi_d), rates,
+    initial estimates, gains, each switch on or off, bidirectional, a small tau_max. v_q, tau_psi and
+    psi_d agree with the reference's to 1e-12."""
+    rng = random.Random(5)
+    flipped = saturated = 0
+    for trial in range(24):
+        p = {"reference.shape": trial % 4, "reference.chi": rng.uniform(-4, 4), "reference.R": rng.uniform(5, 60),
+             "plant.x0": rng.uniform(-20, 20), "plant.y0": rng.uniform(-20, 20), "plant.psi0": rng.uniform(-8, 8),
+             "plant.r0": rng.uniform(-3, 3), "controller.w_hat_x0": rng.uniform(-5, 5),
+             "controller.w_hat_y0": rng.uniform(-5, 5), "controller.bidirectional": trial % 2 == 0,
+             "controller.sliding": rng.random() < 0.5, "controller.heading_ff": rng.random() < 0.7,
+             "controller.heading_ddff": rng.random() < 0.7, "controller.tau_max": rng.choice([50.0, 5.0]),
+             "controller.eps": rng.uniform(0.2, 1.0), "controller.phi": rng.uniform(0.05, 1),
+             "controller.K_p_x": rng.uniform(0.2, 3), "controller.K_p_y": rng.uniform(0.2, 3),
+             "controller.K_s_x": rng.uniform(0, 3), "controller.K_s_y": rng.uniform(0, 3),
+             "controller.discretisation": 0}
+        spec = load_system(STRAIGHT, {"master.step": 0.01, "master.stop_time": 0.05, **p})
+        with Simulation(spec) as sim:
+            sim.initialize()
+            got = {name: sim.get(f"controller.{name}") for name in ("v_q", "tau_psi", "psi_d")}
+        ref = simulate_reference(p, 0.01, np.array([0.0]))
+        for name, value in got.items():
+            assert value == pytest.approx(ref[f"controller.{name}"][0], abs=1e-12), (trial, name, p)
+        flipped += got["v_q"] < 0
+        saturated += abs(got["tau_psi"]) == p["controller.tau_max"]
+    assert flipped >= 3 and 3 <= saturated < 24  # the flip and both sides of the saturation were met
