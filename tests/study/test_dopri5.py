@@ -54,6 +54,18 @@ def test_a_solution_that_blows_up_is_a_clear_error():
         integrate(lambda t, y: (y[0] ** 2,), 0.0, 2.0, [1.0], np.array([2.0]))
 
 
+def test_a_solution_that_slides_on_a_discontinuity_fails_naming_where_it_stalled(monkeypatch):
+    """y' = -sign(y) from 1 reaches 0 at t = 1 and slides there (no ODE solution goes on): the step
+    collapses and the error names t = 1, not only the span asked for (the closed loop does this when
+    the bidirectional flip chatters). MAX_STEPS lowered so that the test takes milliseconds."""
+    import windquad_cosim.study.dopri5 as dopri5
+
+    monkeypatch.setattr(dopri5, "MAX_STEPS", 5000)
+    with pytest.raises(IntegrationError, match=r"stalled at t = 1\.0000") as info:
+        integrate(lambda t, y: (-math.copysign(1.0, y[0]),), 0.0, 3.0, [1.0], np.array([3.0]))
+    assert "between t = 0.0 and 3.0" in str(info.value)
+
+
 def test_the_closed_loop_agrees_with_scipys_dop853():
     """The paper's scenario with sliding, over the wind change at 20 s, sampled at the
     recording grid: the two integrators agree far below any co-simulation difference

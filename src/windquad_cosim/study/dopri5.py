@@ -97,7 +97,10 @@ def integrate(f: Rhs, t0: float, t1: float, y0, times: np.ndarray, rtol: float =
             factor = SAFETY * err ** -0.2 if err > 0 else FAC_MAX
             steps += 1
             if steps > MAX_STEPS:
-                raise IntegrationError(f"more than {MAX_STEPS:,} steps between t = {t0} and {t1}")
+                raise IntegrationError(f"more than {MAX_STEPS:,} steps between t = {t0} and {t1}, stalled at "
+                                       f"t = {t:.10g} with steps of {step:.3g} s: the right-hand side switches "
+                                       "there faster than any step resolves (a solution sliding along a "
+                                       "discontinuity has no ODE solution to follow)")
             if err <= 1.0:
                 t = target if clamped else t + step
                 y = y_new

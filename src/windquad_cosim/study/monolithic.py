@@ -38,7 +38,11 @@ restarted at every time-known discontinuity of the right-hand side (t_change,
 gust start and end), so that no step straddles a jump. State-dependent
 switches (the bidirectional flip, e1 crossing +-pi in a turn-around, the
 saturations' kinks) are left to the error control, which shrinks the step
-across them; they do not occur in the paper's scenarios.
+across them; they do not occur in the paper's scenarios. When the loop slides
+along the bidirectional flip (the heading error held at pi/2: u turns away as
+fast as the heading follows, and the flip has no hysteresis, so the discrete
+controller's v_q changes sign every few samples) there is no ODE solution, and
+the integration fails after MAX_STEPS naming the time where it stalled.
 
 Parameters use the co-simulation's "component.parameter" keys; every default
 comes from fmus/models/*/model.toml (the single source the FMUs are built
