@@ -186,6 +186,26 @@ def test_an_export_of_some_runs_over_an_export_of_more_is_refused_not_mixed(camp
     assert invoke("export", campaign, "--format", fmt, "--runs", ids[0], "--out", tmp_path / "one").exit_code == 0
 
 
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_an_export_of_some_runs_into_the_default_folder_replaces_an_earlier_export_of_more(campaign, ids, tmp_path,
+                                                                                          fmt):
+    """RESULTS_DIR/export/<fmt> is windquad's own: the guide exports two runs there, then one (the
+    --help's example); the second leaves the one run's series and table, and says what it removed."""
+    import shutil
+
+    folder = Path(shutil.copytree(campaign, tmp_path / "c"))
+    ext = {"parquet": ".parquet", "csv": ".csv"}[fmt]
+    assert invoke("export", folder, "--format", fmt).exit_code == 0
+    result = invoke("export", folder, "--format", fmt, "--runs", ids[0])
+    assert result.exit_code == 0, result.output
+    assert f"removed the series of {len(ids) - 1} run(s) of an earlier export" in result.output
+    series = sorted(p.name for p in (folder / "export" / fmt / "timeseries").iterdir())
+    assert series == [f"{ids[0]}{ext}"] + ([f"{ids[0]}{ext}.json"] if fmt == "csv" else [])
+    runs = pd.read_parquet(folder / "export" / fmt / "runs.parquet") if fmt == "parquet" else \
+        pd.read_csv(folder / "export" / fmt / "runs.csv")
+    assert runs["run_id"].tolist() == [ids[0]]
+
+
 def test_a_plot_interrupted_while_it_is_saved_leaves_the_earlier_file_whole(campaign, ids, tmp_path, monkeypatch):
     """Ctrl-C in the middle of matplotlib's savefig: the figure file is the earlier one, not half of the new."""
     from matplotlib.figure import Figure

@@ -5,7 +5,9 @@
 Writes OUT/runs.<ext> (the rows of the runs asked for, or every row) and
 OUT/timeseries/<run_id>.<ext> for each of those runs that has a series;
 OUT defaults to RESULTS_DIR/export/<format>/. A CSV file's units and
-provenance go beside it (formats.py)."""
+provenance go beside it (formats.py). The series of an earlier export of other
+runs are removed from that default folder, which windquad owns, once the new
+export is written; a folder given as OUT that holds them is refused instead."""
 
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ class ExportResult:
     runs_file: Path
     series: list[Path] = field(default_factory=list)
     without_series: list[str] = field(default_factory=list)
+    removed: list[str] = field(default_factory=list)  # an earlier export's series, gone from the default folder
 
 
 def export(results_dir: Path | str, fmt: str, runs: list[str] | None = None,
@@ -36,6 +39,7 @@ def export(results_dir: Path | str, fmt: str, runs: list[str] | None = None,
     if fmt not in FORMATS:
         raise CampaignError(f"unknown format {fmt!r}; known: {', '.join(FORMATS)}")
     ext = FORMATS[fmt]
+    owned = out is None  # RESULTS_DIR/export/<fmt>: windquad's, emptied of an earlier export's other runs
     out = Path(out) if out is not None else folder.path / "export" / fmt
     for target in (out, out / f"runs{ext}", out / "timeseries" / f"x{ext}"):
         check_output(target, "export --out")
@@ -51,7 +55,7 @@ def export(results_dir: Path | str, fmt: str, runs: list[str] | None = None,
     for rid in stored:  # every footer checked before anything is written (reads no data)
         folder.check_series(rid)
     others = sorted(p.name for p in (out / "timeseries").glob(f"*{ext}") if p.name[: -len(ext)] not in stored)
-    if others:  # an earlier export of more runs: the new runs table would not list them
+    if others and not owned:  # an earlier export of more runs: the new runs table would not list them
         raise CampaignError(f"{out / 'timeseries'} holds the series of {len(others)} runs this export does not "
                             f"write ({', '.join(others[:3])}{', ...' if len(others) > 3 else ''}): runs{ext} "
                             "would not list them; export into another --out, or remove that folder first")
@@ -59,4 +63,8 @@ def export(results_dir: Path | str, fmt: str, runs: list[str] | None = None,
                           without_series=[rid for rid in chosen if rid not in stored])
     for rid in stored:
         result.series.append(write_table(folder.series(rid), out / "timeseries" / f"{rid}{ext}"))
+    for name in others:  # after the new export is whole: an interruption leaves more, never less
+        for path in (out / "timeseries" / name, out / "timeseries" / f"{name}.json"):
+            path.unlink(missing_ok=True)
+        result.removed.append(name[: -len(ext)])
     return result

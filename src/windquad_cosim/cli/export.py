@@ -44,5 +44,7 @@ def export(results_dir: Path, fmt: str, runs: list[str] | None, out: Path | None
     result = export_runs(results_dir, fmt, runs, out)
     click.echo(f"wrote {result.runs_file}")
     click.echo(f"wrote {len(result.series)} series to {result.out / 'timeseries'}")
+    if result.removed:
+        click.echo(f"  removed the series of {len(result.removed)} run(s) of an earlier export from {result.out}")
     if result.without_series:
         click.echo(f"  no series stored for {len(result.without_series)} run(s): {', '.join(result.without_series)}")
