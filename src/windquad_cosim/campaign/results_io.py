@@ -7,6 +7,8 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -23,42 +25,55 @@ def _umask() -> int:
 _UMASK = _umask()
 
 
+def _tmp_folder(path: Path) -> Path:
+    """The hidden folder a write to path makes its temporary file in (a series': its campaign's)."""
+    return path.parent.parent / ".tmp" if path.parent.name == "timeseries" else path.parent / ".tmp"
+
+
 def _temp_beside(path: Path) -> Path:
     """A temporary name in a hidden sibling folder, so datasets never see it."""
-    tmp_dir = path.parent.parent / ".tmp" if path.parent.name == "timeseries" else path.parent / ".tmp"
+    tmp_dir = _tmp_folder(path)
     for attempt in range(5):
-        created = not tmp_dir.is_dir()
         try:
             tmp_dir.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:  # made and removed by another command between mkdir's two looks
+            if attempt < 4:
+                continue
+            raise
         except OSError as exc:  # named by the file asked for, not by the helper folder
             raise OSError(exc.errno, f"{exc.strerror} (its temporary folder {tmp_dir} cannot be made)",
                           str(path)) from exc
         try:
             fd, name = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
             break
-        except FileNotFoundError:  # another writer's _done_with removed the folder in between
+        except FileNotFoundError:  # removed by another command's tidy_tmp in between
             if attempt == 4:
                 raise
     os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; a result file gets the mode any file would
     os.close(fd)
-    if created:
-        _CREATED.add(Path(name).parent)  # as _done_with sees it: mkstemp's name is absolute
     return Path(name)
 
 
-_CREATED: set[Path] = set()  # .tmp folders a write made: removed again once empty
-
-
 def _done_with(tmp: Path) -> None:
-    """The temporary file gone, and its folder too when a write made it and nothing else is in it:
-    `simulate -o FILE` leaves FILE, not a hidden .tmp beside it."""
     tmp.unlink(missing_ok=True)
-    if tmp.parent in _CREATED:
-        try:
-            tmp.parent.rmdir()  # only when empty: another writer's file keeps it
-            _CREATED.discard(tmp.parent)
-        except OSError:
-            pass
+
+
+@contextmanager
+def tidy_tmp(*outputs: Path | str) -> Iterator[None]:
+    """For a command that writes files outside a campaign (simulate -o, rerun -o, export): the hidden
+    .tmp folders its writes make beside them are removed at the end, when empty, so the user's folder
+    holds what was asked for. Not per write: a campaign's writers share their .tmp folder, and
+    removing it under one that is about to use it lost that run."""
+    folders = {_tmp_folder(Path(o).absolute()) for o in outputs}
+    made = [f for f in folders if not f.exists()]
+    try:
+        yield
+    finally:
+        for folder in made:
+            try:
+                folder.rmdir()  # only when empty
+            except OSError:
+                pass
 
 
 # A run's series: dictionary encoding only for run_id (the float columns have no

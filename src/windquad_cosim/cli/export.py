@@ -40,8 +40,10 @@ def export(results_dir: Path, fmt: str, runs: list[str] | None, out: Path | None
     units and provenance are written beside it as <file>.json. CSV values
     read back exactly (time included)."""
     from ..campaign.export import export as export_runs
+    from ..campaign.results_io import tidy_tmp
 
-    result = export_runs(results_dir, fmt, runs, out)
+    with tidy_tmp((out or results_dir / "export" / fmt) / "runs"):  # runs.<ext> and timeseries/ share it
+        result = export_runs(results_dir, fmt, runs, out)
     click.echo(f"wrote {result.runs_file}")
     click.echo(f"wrote {len(result.series)} series to {result.out / 'timeseries'}")
     if result.removed:

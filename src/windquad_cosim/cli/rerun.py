@@ -35,8 +35,10 @@ def rerun(results_dir: Path, run_id: str, out: Path | None, run_timeout: float |
     is compared with the stored one exactly, value by value; exits 1 if they
     differ or the run cannot be reproduced."""
     from ..campaign.rerun import rerun as rerun_run
+    from ..campaign.results_io import tidy_tmp
 
-    result = rerun_run(results_dir, run_id, out, run_timeout)
+    with tidy_tmp(*((out, out / "x.parquet") if out is not None else ())):  # a file, or a folder for it
+        result = rerun_run(results_dir, run_id, out, run_timeout)
     said = f"{result.status} ({result.message})" if result.message else result.status
     click.echo(f"run {result.run_id}: {said}; series written to {result.out}")
     if result.stored is None:

@@ -81,7 +81,10 @@ def simulate(experiment: Path, stop_time: float | None, step: float | None, algo
             meta[PREFIX + "controller"] = json.dumps(exp.controller.record(), sort_keys=True, default=str)
         if exp.sources:
             meta[PREFIX + "sources"] = json.dumps(exp.sources, sort_keys=True, default=str)
-        write_table(table.replace_schema_metadata(meta), out)
+        from ..campaign.results_io import tidy_tmp
+
+        with tidy_tmp(out):  # the user's folder gets the file, no hidden .tmp beside it
+            write_table(table.replace_schema_metadata(meta), out)
     m = compute_metrics(table) if reason.ok else {"final_pos_error": math.nan}
     said = f"{reason.value}: {message}" if message else reason.value  # the status once, then why
     click.echo(f"{spec.name}: {said}")
