@@ -338,7 +338,16 @@ def test_main_process_killed_ten_times_loses_and_duplicates_nothing(tmp_path, fa
     assert not (series.groupby(["run_id", "time"]).size() > 1).any(), "a run's rows appear twice"
     for pid in pids:
         assert not _children(pid), f"processes of the killed campaign {pid} are still running"
-    assert list(scratch.iterdir()) == [], "scratch folders were left behind"
+    assert [p for p in scratch.iterdir() if not _pythons_probe(p)] == [], "scratch folders were left behind"
+
+
+def _pythons_probe(path: Path) -> bool:
+    """The file Python's tempfile writes and removes at once to find a usable temporary folder (8
+    random characters, b'blat'): a SIGKILL between the two leaves it; it is no scratch of ours."""
+    import re
+
+    return (path.is_file() and re.fullmatch(r"[a-z0-9_]{8}", path.name) is not None
+            and path.read_bytes() in (b"", b"blat"))
 
 
 @pytest.mark.slow
