@@ -11,32 +11,25 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from click.testing import CliRunner
 
+from tests.support.cli_run import invoke
 from tests.support.damaged_folders import (
     STRAIGHT,
     copy_of,
-    run_small_campaign,
     series_files,
     small_campaign_file,
+    small_campaign_of,
     swapped_series,
 )
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.results_folder import ResultsFolder, check_output
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.cli.main import main
 from windquad_cosim.errors import ResultsError
-
-
-def invoke(*args):
-    return CliRunner().invoke(main, [str(a) for a in args], prog_name="windquad")
 
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory, built_fmus) -> Path:
-    for model in ("plant", "wind", "reference", "controller"):
-        built_fmus[(model, "2.0")]
-    return run_small_campaign(tmp_path_factory.mktemp("folder"))
+    return small_campaign_of(tmp_path_factory, built_fmus, "folder")
 
 
 @pytest.fixture

@@ -9,12 +9,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
 
-from tests.support.cli_run import windquad
-from tests.support.damaged_folders import run_small_campaign
+from tests.support.cli_run import invoke, windquad
+from tests.support.damaged_folders import small_campaign_of
 from windquad_cosim.campaign.experiment import load_experiment
-from windquad_cosim.cli.main import main
 from windquad_cosim.errors import SystemDescriptionError
 from windquad_cosim.paths import project_root
 
@@ -22,15 +20,10 @@ REPO = project_root()
 LINE = REPO / "experiments" / "straight_line.toml"
 
 
-def invoke(*args):
-    return CliRunner().invoke(main, [str(a) for a in args], prog_name="windquad")
-
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory, built_fmus) -> Path:
-    for model in ("plant", "wind", "reference", "controller"):
-        built_fmus[(model, "2.0")]
-    return run_small_campaign(tmp_path_factory.mktemp("ignored"))
+    return small_campaign_of(tmp_path_factory, built_fmus, "ignored")
 
 
 @pytest.mark.slow

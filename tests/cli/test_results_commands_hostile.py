@@ -11,24 +11,18 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from click.testing import CliRunner
 
 from tests.support import damaged_folders as dmg
+from tests.support.cli_run import invoke
+from tests.support.damaged_folders import small_campaign_of
 from windquad_cosim.campaign.experiment import load_experiment
 from windquad_cosim.campaign.runner import CampaignOptions, run_campaign
-from windquad_cosim.cli.main import main
-
-
-def invoke(*args):
-    return CliRunner().invoke(main, [str(a) for a in args], prog_name="windquad")
 
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory, built_fmus) -> Path:
     """Three runs of 2 s: shorter than the 5 s transient, so rms_pos_error_ss is NaN in each."""
-    for model in ("plant", "wind", "reference", "controller"):
-        built_fmus[(model, "2.0")]
-    return dmg.run_small_campaign(tmp_path_factory.mktemp("hostile"))
+    return small_campaign_of(tmp_path_factory, built_fmus, "hostile")
 
 
 @pytest.fixture(scope="module")

@@ -29,6 +29,13 @@ def small_campaign_file(folder: Path, name: str = "small", extra: str = "") -> P
     return path
 
 
+def small_campaign_of(tmp_path_factory, built_fmus, name: str) -> Path:
+    """A module fixture's campaign: the standard wiring's FMI 2.0 FMUs built, three short runs."""
+    for model in ("plant", "wind", "reference", "controller"):
+        built_fmus[(model, "2.0")]
+    return run_small_campaign(tmp_path_factory.mktemp(name))
+
+
 def run_small_campaign(folder: Path, name: str = "small", **options) -> Path:
     exp = load_experiment(small_campaign_file(folder, name))
     result = run_campaign(exp, CampaignOptions(out_dir=folder / "results", workers=1, progress=False, **options))
