@@ -126,5 +126,5 @@ def test_bench_reports_the_estimates_cost_as_a_ratio(built_fmus):
     r = estimate.measure(repeat=1, stop_time=1.0)
     assert r["ratio"] == r["estimate_s"] / r["step_s"] and r["estimate_s"] > 0 and r["loop"] == "native"
     # a time, not a property: which run is faster over 1 s is the machine's noise (make bench measures it)
-    assert r["run_ratio"] > 0 and r["run_ratio"] == r["run_ratio"]
+    assert np.isfinite(r["run_ratio"]) and r["run_ratio"] > 0
     assert "**estimate_s / step_s**" in estimate.section(r, "make bench")
