@@ -16,7 +16,7 @@ import pyarrow as pa
 
 from ..errors import CampaignError
 from ..master.execution import describe_columns
-from .results_io import _done_with, _temp_beside, write_json_atomic, write_parquet_atomic
+from .results_io import _temp_beside, write_json_atomic, write_parquet_atomic
 
 # extension -> format name
 EXTENSIONS = {".parquet": "parquet", ".csv": "csv", ".feather": "arrow", ".arrow": "arrow"}
@@ -69,7 +69,7 @@ def write_table(table: pa.Table, path: Path | str) -> Path:
             write_json_atomic({"columns": describe_columns(table.schema), "schema": meta}, sidecar(path))
         os.replace(tmp, path)
     finally:
-        _done_with(tmp)
+        tmp.unlink(missing_ok=True)
     return path
 
 

@@ -54,10 +54,6 @@ def _temp_beside(path: Path) -> Path:
     return Path(name)
 
 
-def _done_with(tmp: Path) -> None:
-    tmp.unlink(missing_ok=True)
-
-
 @contextmanager
 def tidy_tmp(*outputs: Path | str) -> Iterator[None]:
     """For a command that writes files outside a campaign (simulate -o, rerun -o, export): the hidden
@@ -91,7 +87,7 @@ def write_parquet_atomic(table: pa.Table, path: Path | str, **options: Any) -> P
         pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
     finally:
-        _done_with(tmp)
+        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -105,7 +101,7 @@ def write_json_atomic(data: Any, path: Path | str, indent: int | None = 2) -> Pa
         tmp.write_text(json.dumps(data, indent=indent, sort_keys=True, default=str))
         os.replace(tmp, path)
     finally:
-        _done_with(tmp)
+        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -172,5 +168,5 @@ def write_text_atomic(text: str, path: Path | str) -> Path:
         tmp.write_text(text)
         os.replace(tmp, path)
     finally:
-        _done_with(tmp)
+        tmp.unlink(missing_ok=True)
     return path

@@ -36,16 +36,13 @@ def summary(rows: list[dict]) -> str:
     95 % half-widths: what the console shows; sensitivity.parquet and -v have every index."""
     saltelli = any("ST" in r for r in rows)
     key = "ST" if saltelli else "mu_star"
-    lines = []
-    for metric, group in _ranked(rows, key).items():
-        shown = [{"metric": metric if i == 0 else "", "parameter": r["parameter"],
-                  **({"S1": _with_conf(r, "S1"), "ST": _with_conf(r, "ST")} if saltelli else
-                     {"mu_star": _with_conf(r, "mu_star"), "sigma": number(r["sigma"])})}
-                 for i, r in enumerate(group[:TOP])]
-        lines.append(shown)
-    columns = ["metric", "parameter", *(("S1", "ST") if saltelli else ("mu_star", "sigma"))]
-    out = table([r for group in lines for r in group], columns)
-    hidden = sum(max(0, len(g) - TOP) for g in _ranked(rows, key).values())
+    ranked = _ranked(rows, key)
+    shown = [{"metric": metric if i == 0 else "", "parameter": r["parameter"],
+              **({"S1": _with_conf(r, "S1"), "ST": _with_conf(r, "ST")} if saltelli else
+                 {"mu_star": _with_conf(r, "mu_star"), "sigma": number(r["sigma"])})}
+             for metric, group in ranked.items() for i, r in enumerate(group[:TOP])]
+    out = table(shown, ["metric", "parameter", *(("S1", "ST") if saltelli else ("mu_star", "sigma"))])
+    hidden = sum(max(0, len(g) - TOP) for g in ranked.values())
     pairs = sum(r.get("parameter_2") is not None for r in rows)
     rest = [f"{hidden} less influential parameter rows"] if hidden else []
     rest += [f"{pairs} pair (S2) rows"] if pairs else []
