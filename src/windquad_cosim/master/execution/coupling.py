@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ExitReason
+from ..fmi.capabilities import capability
 from ..fmi.component import DISCARD, is_array
 from ..fmi.types import FLOAT64_NAMES
 from ..system.description import MasterSettings, SystemSpec
@@ -96,9 +97,7 @@ class _Ended(Exception):
 def can_save_state(fmu) -> bool:
     """Whether the FMU can get and set its state (canGetAndSetFMUstate / canGetAndSetFMUState):
     what a step redone here and the adaptive step's rollback need."""
-    cs = fmu.md.coSimulation
-    return bool(cs is not None and (getattr(cs, "canGetAndSetFMUstate", False)
-                                    or getattr(cs, "canGetAndSetFMUState", False)))
+    return capability(fmu, "canGetAndSetFMUstate") or capability(fmu, "canGetAndSetFMUState")
 
 
 def step_problems(spec: SystemSpec, fmus: dict) -> list[str]:
