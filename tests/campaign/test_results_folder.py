@@ -168,3 +168,19 @@ def test_a_byte_changed_in_a_series_data_is_never_served_and_a_verified_resume_r
     assert run_campaign(exp, CampaignOptions(**options, verify=True)).ran == 1
     assert "lost or damaged their series and run again: " + path.stem in capsys.readouterr().err
     assert ResultsFolder.open(folder).series(path.stem).num_rows > 0
+
+
+def test_a_runs_table_whose_text_is_not_utf8_is_refused_naming_it(campaign, tmp_path):
+    """Parquet reads a flipped byte in a string column without a word; the value then failed as a
+    UnicodeDecodeError in whichever command took it (export, found by the damaged-folders test)."""
+    import pyarrow as pa
+
+    folder = copy_of(campaign, tmp_path)
+    table = pq.read_table(folder / "runs.parquet")
+    text = "not utf-8".encode()
+    bad = pa.Array.from_buffers(pa.string(), table.num_rows, [None, pa.py_buffer(
+        b"".join(i.to_bytes(4, "little") for i in [0] + [len(text)] * table.num_rows)),
+        pa.py_buffer(b"\x93" + text[1:])])
+    pq.write_table(table.set_column(table.column_names.index("message"), "message", bad), folder / "runs.parquet")
+    with pytest.raises(ResultsError, match=r"runs\.parquet.*Invalid UTF8"):
+        ResultsFolder(folder).runs()

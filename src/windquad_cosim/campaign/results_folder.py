@@ -163,7 +163,11 @@ class ResultsFolder:
                                     f"{', ...' if len(schema.names) > 8 else ''})")
             try:
                 self._runs = pq.read_table(self.runs_path)
+                # Parquet does not check that text is UTF-8: a flipped byte in a string column reads,
+                # and fails only when a value is taken (a UnicodeDecodeError in whichever command)
+                self._runs.validate(full=True)
             except (OSError, ValueError, pa.ArrowException) as exc:
+                self._runs = None
                 raise _read_error(self.runs_path, "runs table (Parquet)", exc) from None
             self._check_rows_known(self._runs)
         if columns is None:
